@@ -1,0 +1,3 @@
+from mplcli.cli import main
+
+main()

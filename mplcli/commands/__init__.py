@@ -1,0 +1,1 @@
+"""Click commands, one module each (see :data:`mplcli.cli.COMMANDS`)."""

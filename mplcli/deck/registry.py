@@ -1,0 +1,340 @@
+"""The one registry of every deck variable, table and multiplier mplcli knows.
+
+Each :class:`Var` declares a name, a type, a shape (scalar, or an array with 1-based indices
+``1..size``), a unit, a default and a description. The parser validates every assignment
+against it, ``mplcli check`` reports unknown names with the closest known ones, and the
+README's variable reference is generated from it (``python -m mplcli.deck.reference``).
+
+Defaults are the seed's Mars values (its decks' planet constants), not POST's Earth ones.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass
+from types import MappingProxyType
+
+from mplcli.deck.model import Scalar
+
+REAL, INT, STRING = "real", "int", "string"
+INPUT, OUTPUT, BOTH = "input", "output", "input/output"
+
+
+@dataclass(frozen=True)
+class Var:
+    """One deck variable.
+
+    ``size`` is 1 for a scalar and N for an array indexed ``name(1)`` .. ``name(N)``.
+    ``role`` says whether a deck may set it (input), the engine reports it (output: usable as
+    an event criterion ``critr``), or both.
+    """
+
+    name: str
+    type: str
+    size: int
+    unit: str
+    default: Scalar | None
+    description: str
+    section: str
+    role: str = INPUT
+
+    @property
+    def is_array(self) -> bool:
+        return self.size > 1
+
+    @property
+    def settable(self) -> bool:
+        return self.role in (INPUT, BOTH)
+
+    @property
+    def is_output(self) -> bool:
+        return self.role in (OUTPUT, BOTH)
+
+
+@dataclass(frozen=True)
+class TableSpec:
+    """A table a ``$tab``/``$stab`` block may define, e.g. ``cdt`` (drag coefficient)."""
+
+    name: str
+    unit: str
+    description: str
+    multiplier: str | None = None
+
+
+def _vars(section: str, rows: Iterable[tuple], role: str = INPUT) -> list[Var]:
+    return [Var(n, t, s, u, d, desc, section, role) for (n, t, s, u, d, desc) in rows]
+
+
+_CONTROL = _vars(
+    "Events and run control",
+    [
+        ("event", REAL, 2, "-", None,
+         "`event = N, kind`: opens an event; N its number, kind 0 primary or 1 secondary"),
+        ("critr", STRING, 1, "-", None,
+         "name of the output variable whose crossing of `value` fires this event"),
+        ("value", REAL, 1, "criterion's unit", None, "value of `critr` at which the event fires"),
+        ("endphs", INT, 1, "flag", 0, "1 ends the event's input (phase) definition"),
+        ("endprb", INT, 1, "flag", 0, "1 ends the problem at this event"),
+        ("endjob", INT, 1, "flag", 0, "1 ends the job at this event"),
+        ("fesn", REAL, 1, "-", None, "final event number: the event that ends the run"),
+        ("maxtim", REAL, 1, "s", 2000.0, "stop when time exceeds this"),
+        ("altmax", REAL, 1, "m", 550000.0, "stop when gdalt rises above this"),
+        ("altmin", REAL, 1, "m", -3000.0, "stop when gdalt falls below this"),
+        ("title", STRING, 1, "-", "", "run title"),
+        ("ioflag", INT, 1, "flag", 3, "units of input/output; 3 = metric in, metric out"),
+        ("ipro", INT, 1, "flag", -1, "trajectory print flag"),
+        ("maxitr", INT, 1, "-", -1, "maximum number of targeting iterations (-1: none)"),
+        ("opt", INT, 1, "flag", 0, "POST optimization flag; 0 = no optimization"),
+        ("srchm", INT, 1, "flag", 0, "POST search method; 0 = no targeting"),
+    ],
+)
+
+_INTEGRATION = _vars(
+    "Numerical integration",
+    [
+        ("npc", INT, 50, "flag", 0,
+         "POST option flags; see the table of npc flags below"),
+        ("dt", REAL, 1, "s", 0.1, "integration time step"),
+        ("dltmax", REAL, 1, "s", 1.0, "largest step for variable-step methods"),
+        ("dltmin", REAL, 1, "s", 0.05, "smallest step for variable-step methods"),
+        ("kstpmx", INT, 1, "-", 5, "maximum integration steps per cycle"),
+        ("npinc", INT, 1, "-", 5, "integration steps per cycle"),
+    ],
+)
+
+_STATE = _vars(
+    "Initial state",
+    [
+        ("gdalt", REAL, 1, "m", 0.0, "geodetic altitude above the reference spheroid"),
+        ("gdlat", REAL, 1, "deg", 0.0, "geodetic latitude"),
+        ("long", REAL, 1, "deg", 0.0, "longitude, positive east"),
+        ("velr", REAL, 1, "m/s", 0.0, "speed relative to the rotating planet"),
+        ("azvelr", REAL, 1, "deg", 0.0,
+         "azimuth of the planet-relative velocity, from north toward east"),
+        ("gammar", REAL, 1, "deg", 0.0,
+         "flight-path angle of the planet-relative velocity, positive above the horizon"),
+        ("time", REAL, 1, "s", 0.0, "time at the first event"),
+        ("xi", REAL, 1, "m", 0.0, "inertial position x (planet-centred inertial frame)"),
+        ("yi", REAL, 1, "m", 0.0, "inertial position y"),
+        ("zi", REAL, 1, "m", 0.0, "inertial position z (along the spin axis)"),
+        ("vxi", REAL, 1, "m/s", 0.0, "inertial velocity x"),
+        ("vyi", REAL, 1, "m/s", 0.0, "inertial velocity y"),
+        ("vzi", REAL, 1, "m/s", 0.0, "inertial velocity z"),
+    ],
+    role=BOTH,
+)
+
+_PLANET = _vars(
+    "Planet",
+    [
+        ("re", REAL, 1, "m", 3393940.0, "equatorial radius"),
+        ("rp", REAL, 1, "m", 3376780.0, "polar radius"),
+        ("mu", REAL, 1, "m^3/s^2", 4.28282868534e13, "gravitational parameter"),
+        ("omega", REAL, 1, "rad/s", 7.088218e-05, "rotation rate"),
+        ("go", REAL, 1, "m/s^2", 3.718, "weight-to-mass factor: mass = weight / go"),
+        ("j2", REAL, 1, "-", 1.958616e-03, "zonal harmonic J2"),
+        ("j3", REAL, 1, "-", 3.144926e-05, "zonal harmonic J3"),
+        ("j4", REAL, 1, "-", -1.889437e-05, "zonal harmonic J4"),
+        ("j5", REAL, 1, "-", 2.669248e-06, "zonal harmonic J5"),
+        ("j6", REAL, 1, "-", -1.340757e-06, "zonal harmonic J6"),
+        ("j7", REAL, 1, "-", 0.0, "zonal harmonic J7"),
+        ("j8", REAL, 1, "-", 0.0, "zonal harmonic J8"),
+        ("mre", STRING, 1, "-", "u",
+         "mean radius for conic calculations; Hollerith `1hu` means (re + rp) / 2"),
+    ],
+)
+
+_TARGET = _vars(
+    "Range to target",
+    [
+        ("lonref", REAL, 1, "deg", 0.0, "target longitude for down/cross range"),
+        ("latrefgd", REAL, 1, "deg", 0.0, "target geodetic latitude for down/cross range"),
+        ("altref", REAL, 1, "m", 0.0, "target geodetic altitude (the landing surface)"),
+    ],
+)
+
+_ATMOSPHERE = _vars(
+    "Atmosphere and winds",
+    [
+        ("atmosk", REAL, 10, "-", 0.0,
+         "POST atmosphere constants (accepted for compatibility; unused by mplcli)"),
+    ],
+)
+
+_AERO = _vars(
+    "Aerodynamics and parachute",
+    [
+        ("sref", REAL, 1, "m^2", 1.0, "aerodynamic reference area"),
+        ("rn", REAL, 1, "m", 1.0, "nose radius for Chapman heating"),
+        ("diamp", REAL, 10, "m", 0.0, "parachute diameter (per parachute)"),
+        ("parif", REAL, 10, "-", 0.0,
+         "parachute inflation rate parameter; 0 holds the diameter (model: mplcli.engine)"),
+        ("drgpk", REAL, 10, "-", 1.0, "parachute drag multiplier"),
+        ("idrgp", INT, 10, "flag", 0, "parachute drag option"),
+    ],
+)
+
+_GUIDANCE = _vars(
+    "Guidance (aero-angle steering)",
+    [
+        ("iguid", INT, 30, "flag", 0,
+         "guidance flags; iguid(1)=0 aero-angle guidance, iguid(2)=1 separate channels, "
+         "iguid(6..8) per-channel: 1 re-set the polynomial at this event, 0 carry it over"),
+        ("alppc", REAL, 4, "deg, deg/s, ...", 0.0,
+         "angle of attack polynomial: alpha = c1 + c2 t + c3 t^2 + c4 t^3, t = tdurp"),
+        ("betpc", REAL, 4, "deg, deg/s, ...", 0.0, "sideslip polynomial in tdurp"),
+        ("bnkpc", REAL, 4, "deg, deg/s, ...", 0.0, "bank angle polynomial in tdurp"),
+    ],
+)
+
+_VEHICLE = _vars(
+    "Vehicle and propulsion",
+    [
+        ("wgtsg", REAL, 1, "N", 0.0, "gross weight (mass = wgtsg / go); re-set at an event"),
+        ("wjett", REAL, 1, "N", 0.0, "weight jettisoned at this event"),
+        ("wpropi", REAL, 1, "N", 0.0, "initial propellant weight"),
+        ("neng", INT, 1, "-", 1, "number of engines"),
+        ("ispv", REAL, 10, "s", 0.0, "vacuum specific impulse, per engine"),
+        ("iwdf", INT, 10, "flag", 2, "flow-rate option; 2 = vacuum thrust / ispv"),
+        ("iwpf", INT, 10, "flag", 0, "1 draws the engine's flow from the propellant"),
+        ("iengmf", INT, 10, "flag", 0, "engine on (1) or off (0), per engine"),
+        ("iengt", INT, 10, "flag", 0, "engine angle option; 0 = fixed gimbal tables"),
+        ("etapc", REAL, 4, "-", 1.0,
+         "throttle polynomial eta = c1 + c2 t + c3 t^2 + c4 t^3 in tdurp"),
+    ],
+)
+
+_PRINT = _vars(
+    "Printing",
+    [
+        ("npvl", INT, 1, "-", 5, "print variables per line"),
+        ("pinc", REAL, 1, "s", 2.0, "output interval"),
+        ("prnc", INT, 1, "flag", 0, "binary profile flag"),
+        ("prnca", INT, 1, "flag", 0, "ascii profile flag"),
+        ("prnt", STRING, 200, "-", "", "names of extra variables to print"),
+    ],
+)
+
+_OUTPUTS = _vars(
+    "Output variables (usable as event criteria)",
+    [
+        ("tdurp", REAL, 1, "s", None, "time since the current phase (event) began"),
+        ("ur", REAL, 1, "m/s", None, "planet-relative velocity, north component"),
+        ("vr", REAL, 1, "m/s", None, "planet-relative velocity, east component"),
+        ("wr", REAL, 1, "m/s", None, "planet-relative velocity, down component"),
+        ("wprop", REAL, 1, "N", None, "propellant weight remaining"),
+        ("weight", REAL, 1, "N", None, "vehicle weight (mass x go)"),
+        ("thrust", REAL, 1, "N", None, "total thrust"),
+        ("eta", REAL, 1, "-", None, "throttle setting"),
+        ("bnkang", REAL, 1, "deg", None, "bank angle"),
+        ("alpha", REAL, 1, "deg", None, "angle of attack"),
+        ("beta", REAL, 1, "deg", None, "sideslip angle"),
+        ("diamp1", REAL, 1, "m", None, "diameter of parachute 1"),
+        ("cd", REAL, 1, "-", None, "drag coefficient"),
+        ("cl", REAL, 1, "-", None, "lift coefficient"),
+        ("q", REAL, 1, "Pa", None, "dynamic pressure"),
+        ("dynp", REAL, 1, "Pa", None, "dynamic pressure (POST name; same as q)"),
+        ("mach", REAL, 1, "-", None, "Mach number"),
+        ("rho", REAL, 1, "kg/m^3", None, "atmospheric density"),
+        ("pres", REAL, 1, "Pa", None, "atmospheric pressure"),
+        ("atem", REAL, 1, "K", None, "atmospheric temperature"),
+        ("uw", REAL, 1, "m/s", None, "wind, north component"),
+        ("vw", REAL, 1, "m/s", None, "wind, east component"),
+        ("downrange", REAL, 1, "m", None, "range to the target along the initial heading"),
+        ("crossrange", REAL, 1, "m", None, "range to the target across the initial heading"),
+    ],
+    role=OUTPUT,
+)
+
+TABLES: Mapping[str, TableSpec] = MappingProxyType(
+    {
+        t.name: t
+        for t in [
+            TableSpec("cdt", "-", "vehicle drag coefficient"),
+            TableSpec("clt", "-", "vehicle lift coefficient"),
+            TableSpec("cdp1t", "-", "drag coefficient of parachute 1"),
+            TableSpec("prest", "ln(Pa)", "natural log of atmospheric pressure"),
+            TableSpec("atemt", "K", "atmospheric temperature"),
+            TableSpec("denkt", "-", "atmospheric density multiplier"),
+            TableSpec("vwut", "m/s", "wind, north component", multiplier="vwum"),
+            TableSpec("vwvt", "m/s", "wind, east component", multiplier="vwvm"),
+            TableSpec("tvc1t", "N", "engine 1 vacuum thrust"),
+            TableSpec("ae1t", "m^2", "engine 1 nozzle exit area"),
+            TableSpec("pi1t", "deg", "engine 1 gimbal pitch angle in the body frame"),
+            TableSpec("yi1t", "deg", "engine 1 gimbal yaw angle in the body frame"),
+        ]
+    }
+)
+
+#: ``$tblmlt`` multipliers: name -> description.
+MULTIPLIERS: Mapping[str, str] = MappingProxyType(
+    {
+        "vwum": "multiplier on the north wind table vwut",
+        "vwvm": "multiplier on the east wind table vwvt",
+        "cdm": "multiplier on the drag coefficient table cdt",
+        "clm": "multiplier on the lift coefficient table clt",
+        "denkm": "multiplier on the density multiplier table denkt",
+    }
+)
+
+#: The npc flags the seed's decks set, and what the values mean here.
+NPC_FLAGS: Mapping[int, str] = MappingProxyType(
+    {
+        1: "conic calculation option (3: Keplerian conic; informational here)",
+        2: "integration method (1: fixed-step 4th-order Runge-Kutta at dt)",
+        3: "initial velocity input (4: planet-relative velr, azvelr, gammar; "
+        "0: inertial vxi, vyi, vzi)",
+        4: "initial position input (2: spherical gdalt, gdlat, long; 0: inertial xi, yi, zi)",
+        5: "atmosphere model (6: tables prest/atemt/denkt)",
+        6: "wind model (2: tables vwut/vwvt times the vwum/vwvm multipliers)",
+        8: "aerodynamic coefficient option (3: cdt/clt tables)",
+        9: "propulsion (1: rocket engines)",
+        12: "down/cross range to lonref, latrefgd (2: on)",
+        15: "aeroheating (Chapman; informational here)",
+        16: "gravity (0 or 2: oblate planet with j2..j8; 1: spherical, mu only)",
+        22: "throttle option (2: all four etapc coefficients input)",
+        25: "velocity losses (informational here)",
+        26: "special aeroheating (informational here)",
+        27: "integrate the flow rate of the engines",
+        30: "component weight model (0: gross weight wgtsg)",
+        32: "parachute drag (2: on, 0: off)",
+        40: "reference plane for azimuth and flight-path angle",
+    }
+)
+
+#: Names that are part of the block syntax rather than variables.
+KEYWORDS = frozenset({"table"})
+
+
+def _extra_vars() -> list[Var]:
+    from mplcli.deck.registry_engine import EXTRA_VARS
+
+    return list(EXTRA_VARS)
+
+
+def _build() -> Mapping[str, Var]:
+    table: dict[str, Var] = {}
+    groups = [_CONTROL, _INTEGRATION, _STATE, _PLANET, _TARGET, _ATMOSPHERE, _AERO,
+              _GUIDANCE, _VEHICLE, _PRINT, _OUTPUTS, _extra_vars()]
+    for group in groups:
+        for var in group:
+            if var.name in table:
+                raise RuntimeError(f"registry declares {var.name!r} twice")
+            table[var.name] = var
+    return MappingProxyType(table)
+
+
+VARIABLES: Mapping[str, Var] = _build()
+
+#: Names a criterion (``critr``) or a table's independent variable may use.
+OUTPUT_NAMES = frozenset(v.name for v in VARIABLES.values() if v.is_output) | {"time"}
+
+
+def lookup(name: str) -> Var | None:
+    """The variable called ``name`` (case-insensitive), or ``None``."""
+    return VARIABLES.get(name.lower())
+
+
+def all_names() -> list[str]:
+    """Every name a deck may write: variables, multipliers and keywords."""
+    return sorted(set(VARIABLES) | set(MULTIPLIERS) | KEYWORDS)
