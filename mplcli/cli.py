@@ -15,13 +15,15 @@ from typing import Any
 import click
 
 from mplcli import __version__
-from mplcli.errors import MplcliError
+from mplcli.errors import DeckError, MplcliError
 
 #: command name -> "module:attribute" of its click command.
 COMMANDS: dict[str, str] = {
     "check": "mplcli.commands.check:check",
     "render": "mplcli.commands.render:render",
     "bench": "mplcli.commands.bench:bench",
+    "reduce": "mplcli.commands.reduce:reduce",
+    "dispersions": "mplcli.commands.dispersions:dispersions",
 }
 
 
@@ -52,7 +54,7 @@ def main(argv: list[str] | None = None) -> Any:
     """Run the CLI; user errors print one clear message and exit non-zero."""
     debug = "--debug" in (sys.argv[1:] if argv is None else argv)
     try:
-        return cli.main(args=argv, prog_name="mplcli", standalone_mode=False)
+        result = cli.main(args=argv, prog_name="mplcli", standalone_mode=False)
     except click.exceptions.Abort:
         click.echo("Aborted.", err=True)
         sys.exit(130)
@@ -62,8 +64,11 @@ def main(argv: list[str] | None = None) -> Any:
     except MplcliError as exc:
         if debug:
             traceback.print_exc()
-        click.echo(f"error: {exc}", err=True)
+        click.echo(str(exc) if isinstance(exc, DeckError) else f"error: {exc}", err=True)
         sys.exit(exc.exit_code)
     except KeyboardInterrupt:
         click.echo("Interrupted.", err=True)
         sys.exit(130)
+    if isinstance(result, int) and result != 0:
+        sys.exit(result)
+    return result

@@ -19,13 +19,13 @@ from __future__ import annotations
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from types import MappingProxyType
-from typing import Union
+from typing import TypeAlias
 
 from mplcli.errors import SourceLoc
 
-Scalar = Union[float, int, str]
-ArrayValue = Mapping[int, Scalar]
-InputValue = Union[Scalar, ArrayValue]
+Scalar: TypeAlias = float | int | str
+ArrayValue: TypeAlias = Mapping[int, Scalar]
+InputValue: TypeAlias = Scalar | ArrayValue
 
 PRIMARY = 0
 SECONDARY = 1
@@ -57,7 +57,7 @@ class Table:
     y: tuple[float, ...]
     values: tuple  # tuple[float, ...] for ndim 0/1, tuple[tuple[float, ...], ...] for ndim 2
     flags: tuple[int, ...]
-    loc: SourceLoc
+    loc: SourceLoc | None = field(default=None, compare=False)
 
     def __post_init__(self) -> None:
         if self.ndim not in (0, 1, 2):
@@ -85,7 +85,7 @@ class Event:
     endphs: bool = False
     endprb: bool = False
     endjob: bool = False
-    loc: SourceLoc | None = None
+    loc: SourceLoc | None = field(default=None, compare=False)
     input_locs: Mapping[str, SourceLoc] = field(default_factory=frozen_map, compare=False)
 
     @property
@@ -113,8 +113,12 @@ class Deck:
     sha256: str
     search: Mapping[str, InputValue]
     events: tuple[Event, ...]
-    includes: tuple[str, ...] = ()
+    includes: tuple[str, ...] = field(default=(), compare=False)
     warnings: tuple[str, ...] = field(default=(), compare=False)
+
+    def same_content(self, other: Deck) -> bool:
+        """True when both decks set the same inputs, tables and events (paths aside)."""
+        return self.search == other.search and self.events == other.events
 
     def event(self, number: float) -> Event:
         """The event with this number; ``KeyError`` if there is none."""

@@ -68,10 +68,22 @@ def _vars(section: str, rows: Iterable[tuple], role: str = INPUT) -> list[Var]:
 _CONTROL = _vars(
     "Events and run control",
     [
-        ("event", REAL, 2, "-", None,
-         "`event = N, kind`: opens an event; N its number, kind 0 primary or 1 secondary"),
-        ("critr", STRING, 1, "-", None,
-         "name of the output variable whose crossing of `value` fires this event"),
+        (
+            "event",
+            REAL,
+            2,
+            "-",
+            None,
+            "`event = N, kind`: opens an event; N its number, kind 0 primary or 1 secondary",
+        ),
+        (
+            "critr",
+            STRING,
+            1,
+            "-",
+            None,
+            "name of the output variable whose crossing of `value` fires this event",
+        ),
         ("value", REAL, 1, "criterion's unit", None, "value of `critr` at which the event fires"),
         ("endphs", INT, 1, "flag", 0, "1 ends the event's input (phase) definition"),
         ("endprb", INT, 1, "flag", 0, "1 ends the problem at this event"),
@@ -92,8 +104,7 @@ _CONTROL = _vars(
 _INTEGRATION = _vars(
     "Numerical integration",
     [
-        ("npc", INT, 50, "flag", 0,
-         "POST option flags; see the table of npc flags below"),
+        ("npc", INT, 50, "flag", 0, "POST option flags; see the table of npc flags below"),
         ("dt", REAL, 1, "s", 0.1, "integration time step"),
         ("dltmax", REAL, 1, "s", 1.0, "largest step for variable-step methods"),
         ("dltmin", REAL, 1, "s", 0.05, "smallest step for variable-step methods"),
@@ -109,10 +120,22 @@ _STATE = _vars(
         ("gdlat", REAL, 1, "deg", 0.0, "geodetic latitude"),
         ("long", REAL, 1, "deg", 0.0, "longitude, positive east"),
         ("velr", REAL, 1, "m/s", 0.0, "speed relative to the rotating planet"),
-        ("azvelr", REAL, 1, "deg", 0.0,
-         "azimuth of the planet-relative velocity, from north toward east"),
-        ("gammar", REAL, 1, "deg", 0.0,
-         "flight-path angle of the planet-relative velocity, positive above the horizon"),
+        (
+            "azvelr",
+            REAL,
+            1,
+            "deg",
+            0.0,
+            "azimuth of the planet-relative velocity, from north toward east",
+        ),
+        (
+            "gammar",
+            REAL,
+            1,
+            "deg",
+            0.0,
+            "flight-path angle of the planet-relative velocity, positive above the horizon",
+        ),
         ("time", REAL, 1, "s", 0.0, "time at the first event"),
         ("xi", REAL, 1, "m", 0.0, "inertial position x (planet-centred inertial frame)"),
         ("yi", REAL, 1, "m", 0.0, "inertial position y"),
@@ -139,8 +162,14 @@ _PLANET = _vars(
         ("j6", REAL, 1, "-", -1.340757e-06, "zonal harmonic J6"),
         ("j7", REAL, 1, "-", 0.0, "zonal harmonic J7"),
         ("j8", REAL, 1, "-", 0.0, "zonal harmonic J8"),
-        ("mre", STRING, 1, "-", "u",
-         "mean radius for conic calculations; Hollerith `1hu` means (re + rp) / 2"),
+        (
+            "mre",
+            STRING,
+            1,
+            "-",
+            "u",
+            "mean radius for conic calculations; Hollerith `1hu` means (re + rp) / 2",
+        ),
     ],
 )
 
@@ -156,8 +185,14 @@ _TARGET = _vars(
 _ATMOSPHERE = _vars(
     "Atmosphere and winds",
     [
-        ("atmosk", REAL, 10, "-", 0.0,
-         "POST atmosphere constants (accepted for compatibility; unused by mplcli)"),
+        (
+            "atmosk",
+            REAL,
+            10,
+            "-",
+            0.0,
+            "POST atmosphere constants (accepted for compatibility; unused by mplcli)",
+        ),
     ],
 )
 
@@ -167,8 +202,14 @@ _AERO = _vars(
         ("sref", REAL, 1, "m^2", 1.0, "aerodynamic reference area"),
         ("rn", REAL, 1, "m", 1.0, "nose radius for Chapman heating"),
         ("diamp", REAL, 10, "m", 0.0, "parachute diameter (per parachute)"),
-        ("parif", REAL, 10, "-", 0.0,
-         "parachute inflation rate parameter; 0 holds the diameter (model: mplcli.engine)"),
+        (
+            "parif",
+            REAL,
+            10,
+            "-",
+            0.0,
+            "parachute inflation rate parameter; 0 holds the diameter (model: mplcli.engine)",
+        ),
         ("drgpk", REAL, 10, "-", 1.0, "parachute drag multiplier"),
         ("idrgp", INT, 10, "flag", 0, "parachute drag option"),
     ],
@@ -177,11 +218,23 @@ _AERO = _vars(
 _GUIDANCE = _vars(
     "Guidance (aero-angle steering)",
     [
-        ("iguid", INT, 30, "flag", 0,
-         "guidance flags; iguid(1)=0 aero-angle guidance, iguid(2)=1 separate channels, "
-         "iguid(6..8) per-channel: 1 re-set the polynomial at this event, 0 carry it over"),
-        ("alppc", REAL, 4, "deg, deg/s, ...", 0.0,
-         "angle of attack polynomial: alpha = c1 + c2 t + c3 t^2 + c4 t^3, t = tdurp"),
+        (
+            "iguid",
+            INT,
+            30,
+            "flag",
+            0,
+            "guidance flags; iguid(1)=0 aero-angle guidance, iguid(2)=1 separate channels, "
+            "iguid(6..8) per-channel: 1 re-set the polynomial at this event, 0 carry it over",
+        ),
+        (
+            "alppc",
+            REAL,
+            4,
+            "deg, deg/s, ...",
+            0.0,
+            "angle of attack polynomial: alpha = c1 + c2 t + c3 t^2 + c4 t^3, t = tdurp",
+        ),
         ("betpc", REAL, 4, "deg, deg/s, ...", 0.0, "sideslip polynomial in tdurp"),
         ("bnkpc", REAL, 4, "deg, deg/s, ...", 0.0, "bank angle polynomial in tdurp"),
     ],
@@ -199,8 +252,14 @@ _VEHICLE = _vars(
         ("iwpf", INT, 10, "flag", 0, "1 draws the engine's flow from the propellant"),
         ("iengmf", INT, 10, "flag", 0, "engine on (1) or off (0), per engine"),
         ("iengt", INT, 10, "flag", 0, "engine angle option; 0 = fixed gimbal tables"),
-        ("etapc", REAL, 4, "-", 1.0,
-         "throttle polynomial eta = c1 + c2 t + c3 t^2 + c4 t^3 in tdurp"),
+        (
+            "etapc",
+            REAL,
+            4,
+            "-",
+            1.0,
+            "throttle polynomial eta = c1 + c2 t + c3 t^2 + c4 t^3 in tdurp",
+        ),
     ],
 )
 
@@ -314,8 +373,20 @@ def _extra_vars() -> list[Var]:
 
 def _build() -> Mapping[str, Var]:
     table: dict[str, Var] = {}
-    groups = [_CONTROL, _INTEGRATION, _STATE, _PLANET, _TARGET, _ATMOSPHERE, _AERO,
-              _GUIDANCE, _VEHICLE, _PRINT, _OUTPUTS, _extra_vars()]
+    groups = [
+        _CONTROL,
+        _INTEGRATION,
+        _STATE,
+        _PLANET,
+        _TARGET,
+        _ATMOSPHERE,
+        _AERO,
+        _GUIDANCE,
+        _VEHICLE,
+        _PRINT,
+        _OUTPUTS,
+        _extra_vars(),
+    ]
     for group in groups:
         for var in group:
             if var.name in table:
