@@ -22,6 +22,7 @@ COMMANDS: dict[str, str] = {
     "check": "mplcli.commands.check:check",
     "render": "mplcli.commands.render:render",
     "bench": "mplcli.commands.bench:bench",
+    "pso": "mplcli.commands.pso:pso",
     "reduce": "mplcli.commands.reduce:reduce",
     "dispersions": "mplcli.commands.dispersions:dispersions",
 }

@@ -7,7 +7,9 @@ import importlib
 import click
 
 #: benchmark name -> "module:attribute" of its click command.
-BENCHES: dict[str, str] = {}
+BENCHES: dict[str, str] = {
+    "pso": "mplcli.commands.bench_pso:bench_pso",
+}
 
 
 class _LazyBenchGroup(click.Group):

@@ -10,7 +10,7 @@ import difflib
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
-from mplcli.deck.lexer import NUMBER, STRING, Token
+from mplcli.deck.lexer import INVALID, NUMBER, STRING, Token
 from mplcli.deck.model import PRIMARY, Deck, Event, InputValue, Scalar, Table, frozen_map
 from mplcli.deck.registry import (
     INT,
@@ -52,6 +52,7 @@ class _EventDraft:
     endphs: bool = False
     endprb: bool = False
     endjob: bool = False
+    criterion_reported: bool = False  # an invalid critr was already reported
 
     def freeze(self) -> Event:
         inputs = {k: (frozen_map(v) if isinstance(v, dict) else v) for k, v in self.inputs.items()}
@@ -180,6 +181,8 @@ class _Builder:
     def block(self, block: Block) -> None:
         if block.name == "search":
             for a in block.assignments:
+                if any(t.kind == INVALID for t in a.values):
+                    continue
                 if a.name in EVENT_KEYS:
                     self.error(a.loc, f"{a.name!r} belongs in a $gendat block, not $search")
                 else:
@@ -199,6 +202,8 @@ class _Builder:
             return
         event = self.events[-1]
         for a in block.assignments:
+            if any(t.kind == INVALID for t in a.values):
+                continue
             if a.name == "table" and block.name in ("tab", "stab"):
                 table = self.table(a)
                 if table is not None:
@@ -226,6 +231,8 @@ class _Builder:
             )
             return
         head = items[0]
+        if any(t.kind == INVALID for t in head.values):
+            return
         nums = [t for t in head.values if t.kind == NUMBER]
         if len(nums) != len(head.values) or not 1 <= len(nums) <= 2 or head.index is not None:
             self.error(head.loc, "expected event = N or event = N, kind with numbers")
@@ -251,12 +258,17 @@ class _Builder:
             self.event_item(event, a)
 
     def event_item(self, event: _EventDraft, a: RawAssignment) -> None:
+        if any(t.kind == INVALID for t in a.values):  # reported by the lexer already
+            event.criterion_reported |= a.name == "critr"
+            return
         if a.name == "event":
             self.error(a.loc, "event = ... must open its own $gendat block")
         elif a.name == "critr":
             crit = self.scalar(a, STRING_TYPE)
+            event.criterion_reported = crit is None
             if isinstance(crit, str):
                 if crit not in OUTPUT_NAMES:
+                    event.criterion_reported = True
                     self.error(
                         a.values[0].loc,
                         f"unknown criterion {crit!r}: expected an "
@@ -440,13 +452,13 @@ class _Builder:
         for i, ev in enumerate(self.events):
             if i == 0:
                 continue
-            if ev.criterion is None:
+            if ev.criterion is None and not ev.criterion_reported:
                 self.error(
                     ev.loc,
                     f"event {_label(ev.number)} has no criterion: expected "
                     "critr = 'name' and value = x",
                 )
-            elif ev.value is None:
+            elif ev.value is None and ev.criterion is not None:
                 self.error(
                     ev.loc,
                     f"event {_label(ev.number)} has critr = {ev.criterion!r} but no value = x",

@@ -103,6 +103,7 @@ def _tokenize_line(line: Line, diagnostics: list[Diagnostic]) -> Iterator[Token]
                 diagnostics.append(
                     Diagnostic(loc(i), f"unterminated string: expected a closing {ch}")
                 )
+                yield Token(INVALID, text[i:], loc(i), text[i:])
                 return
             yield Token(STRING, text[i + 1 : end], loc(i), text[i : end + 1])
             i = end + 1
@@ -116,6 +117,7 @@ def _tokenize_line(line: Line, diagnostics: list[Diagnostic]) -> Iterator[Token]
                     diagnostics.append(
                         Diagnostic(loc(i), "0H Hollerith needs a delimiter, as in 0h*text*")
                     )
+                    yield Token(INVALID, text[i:], loc(i), text[i:])
                     return
                 delim = text[start]
                 end = text.find(delim, start + 1)
@@ -123,6 +125,7 @@ def _tokenize_line(line: Line, diagnostics: list[Diagnostic]) -> Iterator[Token]
                     diagnostics.append(
                         Diagnostic(loc(i), f"0H Hollerith: expected a closing {delim!r}")
                     )
+                    yield Token(INVALID, text[i:], loc(i), text[i:])
                     return
                 yield Token(STRING, text[start + 1 : end], loc(i), text[i : end + 1])
                 i = end + 1
@@ -136,6 +139,7 @@ def _tokenize_line(line: Line, diagnostics: list[Diagnostic]) -> Iterator[Token]
                         f"found {len(body)} before the end of the line",
                     )
                 )
+                yield Token(INVALID, text[i:], loc(i), text[i:])
                 return
             yield Token(STRING, body, loc(i), text[i : start + count])
             i = start + count

@@ -147,6 +147,7 @@ class _Parser:
             return
         self.pos += 1
         values: list[Token] = []
+        errors_before = len(self.diagnostics)
         while True:
             tok = self.peek()
             if tok is None or tok.kind in (OPEN, CLOSE) or self.at_assignment_start():
@@ -177,10 +178,9 @@ class _Parser:
             self.skip_to_recovery_point()
             break
         if not values:
-            self.error(name.loc, f"{name.raw!r} has no value: expected {name.raw} = value")
+            if len(self.diagnostics) == errors_before:
+                self.error(name.loc, f"{name.raw!r} has no value: expected {name.raw} = value")
             return
-        if any(v.kind == INVALID for v in values):
-            return  # the bad value is reported already
         block.assignments.append(RawAssignment(str(name.value), index, values, name.loc))
 
 
