@@ -41,10 +41,11 @@ MODES: tuple[str, ...] = ("min", "max", "target")
 VARIANT_NAMES: tuple[str, ...] = ("common", "trelea1", "trelea2", "clerc", "hassan")
 BOUNDARY_NAMES: tuple[str, ...] = ("none", "saturate", "wrap", "bounce")
 
-Bound = float | Sequence[float]
+#: A scalar (every dimension) or one value per dimension; stored as a float or a tuple.
+Bound = float | Sequence[float] | NDArray[np.float64]
 
 
-def _as_tuple(value: Bound | NDArray[np.float64], name: str) -> float | tuple[float, ...]:
+def _as_tuple(value: Bound, name: str) -> float | tuple[float, ...]:
     if np.ndim(value) == 0:
         return float(value)  # type: ignore[arg-type]
     arr = np.asarray(value, dtype=float)
@@ -117,9 +118,9 @@ class PSOOptions:
     inertia_end: float = 0.4
     inertia_end_epoch: int = 1500
     kappa: float = 1.0
-    lower: float | tuple[float, ...] = -100.0
-    upper: float | tuple[float, ...] = 100.0
-    max_velocity: float | tuple[float, ...] = 4.0
+    lower: Bound = -100.0
+    upper: Bound = 100.0
+    max_velocity: Bound = 4.0
     mode: str = "min"
     goal: float | None = None
     goal_tol: float = 0.0
@@ -207,7 +208,7 @@ class PSOOptions:
             "track_threshold must be > 0",
         )
 
-    def _per_dim(self, value: float | tuple[float, ...], name: str) -> NDArray[np.float64]:
+    def _per_dim(self, value: Bound, name: str) -> NDArray[np.float64]:
         arr = np.asarray(value, dtype=float)
         if arr.ndim == 0:
             return np.full(self.dims, float(arr))
