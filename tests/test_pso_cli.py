@@ -89,6 +89,7 @@ def test_plot_writes_png(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> 
         (["tripod", "--dims", "3"], "2 dimensions"),
         (["f6", "--dims", "2", "--mode", "target"], "goal"),
         (["f6", "--dims", "2", "--runs", "0"], "--runs"),
+        (["f6", "--dims", "2", "--seed", "-1"], "non-negative"),
     ],
 )
 def test_bad_input_exits_2_with_a_message(

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from mplcli.errors import MplcliError
 from mplcli.pso.boundary import BOUNDARIES, get_boundary
 from mplcli.pso.core import EpochAware, optimize, velocity_update
 from mplcli.pso.functions import FUNCTIONS, function_info, make_function
@@ -36,6 +37,10 @@ def run_seeds(seed: int, runs: int) -> list[int]:
     runs, and the first ``r`` runs do not depend on ``runs``. Pass a returned seed to
     :func:`optimize` to repeat that run alone.
     """
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise MplcliError(f"seed must be a non-negative integer, got {seed!r}")
+    if runs < 1:
+        raise MplcliError(f"runs must be >= 1, got {runs}")
     children = np.random.SeedSequence(seed).spawn(runs)
     return [int(child.generate_state(1)[0]) for child in children]
 

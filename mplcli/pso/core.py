@@ -150,6 +150,8 @@ def as_generator(rng: RandomSource) -> np.random.Generator:
         return rng
     if isinstance(rng, bool) or not isinstance(rng, int | np.integer | np.random.SeedSequence):
         raise MplcliError(f"PSO seed must be an int, SeedSequence or Generator, got {rng!r}")
+    if isinstance(rng, int | np.integer) and rng < 0:
+        raise MplcliError(f"PSO seed must be a non-negative integer, got {rng}")
     return np.random.default_rng(rng)
 
 
