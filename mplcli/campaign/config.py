@@ -1,0 +1,192 @@
+"""Campaign configuration: PSO settings, target, cost weights and bound overrides.
+
+The defaults live in ``mplcli/data/campaign.toml``; a user file given with ``--config``
+is merged over them key by key, then the command-line options over that. Unknown keys are
+errors (a typo must not silently leave a default in place).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import tomllib
+from collections.abc import Mapping
+from dataclasses import asdict, dataclass, field, fields
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from mplcli.campaign.controls import DIMS, ControlSpace, control_space
+from mplcli.campaign.cost import CostConfig
+from mplcli.errors import MplcliError
+from mplcli.pso import PSOOptions
+
+SECTIONS = ("pso", "target", "cost", "bounds")
+
+
+@dataclass(frozen=True)
+class SwarmSettings:
+    """The PSO settings of every state's run (see ``[pso]`` in the config file)."""
+
+    particles: int = 24
+    epochs: int = 150
+    variant: str = "common"
+    boundary: str = "bounce"
+    inertia_start: float = 0.9
+    inertia_end: float = 0.4
+    inertia_end_fraction: float = 0.75
+    max_velocity_fraction: float = 0.2
+    stall_epochs: int | None = 60
+    goal: float | None = 0.0
+    track: bool = False
+
+    def __post_init__(self) -> None:
+        if not 0 < self.inertia_end_fraction <= 1:
+            raise MplcliError("[pso] inertia_end_fraction must be in (0, 1]")
+        if not 0 < self.max_velocity_fraction <= 1:
+            raise MplcliError("[pso] max_velocity_fraction must be in (0, 1]")
+
+    def options(self, space: ControlSpace) -> PSOOptions:
+        """The :class:`~mplcli.pso.PSOOptions` of one state's run over ``space``."""
+        lower, upper = space.arrays()
+        return PSOOptions(
+            dims=DIMS,
+            particles=self.particles,
+            max_epochs=self.epochs,
+            variant=self.variant,
+            inertia_start=self.inertia_start,
+            inertia_end=self.inertia_end,
+            inertia_end_epoch=max(1, math.ceil(self.inertia_end_fraction * self.epochs)),
+            lower=tuple(lower),
+            upper=tuple(upper),
+            max_velocity=tuple(self.max_velocity_fraction * (upper - lower)),
+            goal=self.goal,
+            stall_epochs=self.stall_epochs,
+            stall_tol=0.0,
+            boundary=self.boundary,
+            track=self.track,
+        )
+
+
+@dataclass(frozen=True)
+class CampaignConfig:
+    """Everything that decides a campaign's numbers (hashed into its manifest)."""
+
+    swarm: SwarmSettings = field(default_factory=SwarmSettings)
+    target: Mapping[str, float] = field(
+        default_factory=lambda: {"lonref": 93.8023, "latrefgd": -15.8384, "altref": 2500.0}
+    )
+    cost: CostConfig = field(default_factory=CostConfig)
+    bounds: Mapping[str, tuple[float, float]] = field(default_factory=dict)
+
+    @property
+    def space(self) -> ControlSpace:
+        """The search box (the control table's bounds with the overrides)."""
+        return control_space(self.bounds)
+
+    def pso_options(self) -> PSOOptions:
+        """The PSO options of each state's run."""
+        return self.swarm.options(self.space)
+
+    def to_dict(self) -> dict[str, Any]:
+        """A JSON-able dict that :func:`config_from_dict` reads back."""
+        cost = asdict(self.cost)
+        weights = cost.pop("weights")
+        return {
+            "pso": asdict(self.swarm),
+            "target": dict(self.target),
+            "cost": {**cost, "weights": dict(weights)},
+            "bounds": {k: list(v) for k, v in self.bounds.items()},
+        }
+
+    def digest(self) -> str:
+        """SHA-256 of the canonical JSON of :meth:`to_dict` (a resume must match it)."""
+        text = json.dumps(self.to_dict(), sort_keys=True, default=_json_default)
+        return hashlib.sha256(text.encode()).hexdigest()
+
+
+def _json_default(value: object) -> object:
+    if isinstance(value, np.generic):
+        return value.item()
+    raise TypeError(f"not JSON-able: {value!r}")
+
+
+def default_config_text() -> str:
+    """The bundled ``campaign.toml``."""
+    return (resources.files("mplcli") / "data" / "campaign.toml").read_text(encoding="utf-8")
+
+
+def _merge(base: dict[str, Any], extra: Mapping[str, Any], where: str) -> dict[str, Any]:
+    out = dict(base)
+    for key, value in extra.items():
+        if isinstance(value, Mapping) and isinstance(out.get(key), Mapping):
+            out[key] = _merge(dict(out[key]), value, f"{where}.{key}")
+        else:
+            out[key] = value
+    return out
+
+
+def _build(section: str, cls: type, values: Mapping[str, Any], label: str) -> Any:
+    known = {f.name for f in fields(cls)}
+    unknown = sorted(set(values) - known)
+    if unknown:
+        raise MplcliError(
+            f"{label}: unknown key(s) in [{section}]: {', '.join(unknown)}; "
+            f"known: {', '.join(sorted(known))}"
+        )
+    try:
+        return cls(**values)
+    except TypeError as exc:
+        raise MplcliError(f"{label}: [{section}]: {exc}") from None
+
+
+def config_from_dict(data: Mapping[str, Any], label: str = "configuration") -> CampaignConfig:
+    """Build and validate a configuration from (merged) TOML-shaped data."""
+    unknown = sorted(set(data) - set(SECTIONS))
+    if unknown:
+        raise MplcliError(
+            f"{label}: unknown section(s) {', '.join(unknown)}; expected {', '.join(SECTIONS)}"
+        )
+    swarm = _build("pso", SwarmSettings, data.get("pso", {}), label)
+    target = dict(data.get("target", {}))
+    for key in ("lonref", "latrefgd", "altref"):
+        if not isinstance(target.get(key), int | float):
+            raise MplcliError(f"{label}: [target] needs a number {key}")
+    if set(target) - {"lonref", "latrefgd", "altref"}:
+        raise MplcliError(f"{label}: [target] takes only lonref, latrefgd, altref")
+    cost = _build("cost", CostConfig, data.get("cost", {}), label)
+    bounds: dict[str, tuple[float, float]] = {}
+    for name, pair in data.get("bounds", {}).items():
+        if not isinstance(pair, list | tuple) or len(pair) != 2:
+            raise MplcliError(f"{label}: [bounds] {name} must be [lower, upper]")
+        bounds[name] = (float(pair[0]), float(pair[1]))
+    config = CampaignConfig(swarm, {k: float(v) for k, v in target.items()}, cost, bounds)
+    config.space  # noqa: B018  (validates the bounds)
+    return config
+
+
+def load_config(
+    path: str | Path | None = None, overrides: Mapping[str, Any] | None = None
+) -> CampaignConfig:
+    """The bundled defaults, merged with the TOML file at ``path`` and then ``overrides``.
+
+    ``overrides`` is TOML-shaped, e.g. ``{"pso": {"particles": 12}}``.
+    """
+    data = tomllib.loads(default_config_text())
+    label = "mplcli/data/campaign.toml"
+    if path is not None:
+        p = Path(path)
+        label = str(p)
+        if not p.is_file():
+            raise MplcliError(f"--config {p}: file not found")
+        try:
+            user = tomllib.loads(p.read_text(encoding="utf-8"))
+        except tomllib.TOMLDecodeError as exc:
+            raise MplcliError(f"--config {p}: invalid TOML: {exc}") from None
+        data = _merge(data, user, label)
+    if overrides:
+        data = _merge(data, overrides, "options")
+    return config_from_dict(data, label)

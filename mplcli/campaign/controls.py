@@ -1,0 +1,278 @@
+"""The MPL deck's 25 controls: order, units, search bounds, and where each goes in the deck.
+
+One table, :data:`CONTROLS`, is the whole definition. Its order is the seed's cost-function
+signature (``t1..t7, b1..b6, br1..br3, aoa1..aoa3, ss1..ss3, thr1..thr3``), which is also
+the order of the neural trajectory generator's outputs. Each control names the deck event
+and input it sets (``value`` is the event's criterion value: every time control is a
+``tdurp`` criterion, i.e. seconds since the previous event fired) and carries the physical
+argument for its bounds. Numbers used in the arguments come from the MPL deck
+(``decks/mpl.inp``): parafoil 132.73 m^2 with cd = cl = 0.41 (L/D 1) carrying 1937.3 N
+(521 kg); after the jettison a 1660.6 N (446.6 kg) lander with 372 N (100 kg) of propellant
+and one 2800 N engine (exit area 0.2 m^2, Isp 553.9 s in deck units, i.e. an exhaust
+speed of 2059 m/s and 1.36 kg/s at full throttle); Mars ``go`` = 3.718 m/s^2.
+
+A control vector maps to
+
+- template parameters of ``templates/mpl.inp.j2`` (:func:`template_params`), so the best
+  particle becomes a deck ``mplcli run`` can fly (:func:`render_state_deck`);
+- per-trajectory overrides of a compiled MPL program (:func:`deck_targets`), so a whole
+  swarm flies as one engine batch.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import NDArray
+
+from mplcli.errors import MplcliError
+
+#: The handoff-state columns the deck template takes, in its order.
+STATE_PARAMS: tuple[str, ...] = ("gdalt", "azvelr", "gammar", "gdlat", "long", "velr")
+#: The target the seed's deck aims at (deg, deg, m).
+DEFAULT_TARGET: dict[str, float] = {"lonref": 93.8023, "latrefgd": -15.8384, "altref": 2500.0}
+
+
+@dataclass(frozen=True)
+class Control:
+    """One dimension of the control vector.
+
+    ``event`` and ``variable`` say what it sets in the deck: ``variable`` is ``"value"``
+    (the event's ``tdurp`` criterion) or an input such as ``"bnkpc(1)"``.
+    """
+
+    name: str
+    unit: str
+    lower: float
+    upper: float
+    event: int
+    variable: str
+    meaning: str
+    argument: str
+
+    @property
+    def deck_name(self) -> str:
+        """The input's name without its index (``bnkpc`` for ``bnkpc(1)``)."""
+        return self.variable.split("(")[0]
+
+    @property
+    def deck_index(self) -> int | None:
+        """The 1-based array index (``1`` for ``bnkpc(1)``), None for a scalar."""
+        if "(" not in self.variable:
+            return None
+        return int(self.variable.split("(")[1].rstrip(")"))
+
+
+_GLIDE = (
+    "glide time: on the L/D-1 parafoil the lander sinks at about 35-50 m/s (q = W / (S "
+    "sqrt(cd^2+cl^2)) = 25 Pa, i.e. 55-70 m/s along a 45 deg path at rho 0.010-0.016 "
+    "kg/m^3), so the glide from a 9.5-17 km handoff to the 3500 m jettison lasts 120-300 s; "
+    "the three steering segments split that time"
+)
+_PARAFOIL_BANK = (
+    "the parafoil's vertical lift is L cos(bank): at 60 deg half of it holds the weight and "
+    "the sink rate roughly doubles (turn radius V^2/(g tan 60) ~ 0.7 km, turn rate ~3 deg/s); "
+    "beyond that a parafoil enters a spiral dive it cannot be steered out of, so the design "
+    "limit (and the cost function's constraint) is |bank| <= 60 deg"
+)
+_BANK_RATE = (
+    "bank changes between segments are steps at the events; the rate only shapes a gradual "
+    "roll within a segment. 2 deg/s takes the bank from 0 to the 60 deg limit in 30 s, a "
+    "typical segment, and any faster ramp leaves the limit within the segment (the cost "
+    "rejects that as a constraint violation)"
+)
+_THRUST_TILT = (
+    "the MPL deck mounts the engine along +z_b (pi1t = -90), so aoa = -90 deg is pure "
+    "retro-thrust against the air-relative velocity; aoa = -90 + d tilts the thrust by d. "
+    "With at most 2680 N against 1660 N (T/W 1.6) a thrust tilted more than ~50 deg from "
+    "the vertical no longer holds the weight, so |d| <= 45 deg"
+)
+_THRUST_BANK = (
+    "in the thrust phase the bank only turns the thrust tilt about the velocity; +-90 deg "
+    "with aoa tilts of either sign covers every tilt direction (a lander has no roll limit; "
+    "the constraint check uses these bounds)"
+)
+_THROTTLE = (
+    "etapc is the fraction of the 2800 N vacuum thrust (thrust = eta 2800 N - 0.2 m^2 x "
+    "ambient pressure): 0 is off, 1 full; hovering the 1660 N lander takes about 0.64, so "
+    "the full range both brakes and lets the lander fall"
+)
+
+CONTROLS: tuple[Control, ...] = (
+    Control("t1", "s", 10.0, 120.0, 25, "value", "firewire: time after full chute inflation "
+            "(event 22) when the chute becomes a parafoil (event 25)",
+            "the 13 m chute inflates in ~3 s at Mach ~1.5-2; a parafoil is a subsonic glider, "
+            "and the ballistic chute needs ~10 s to brake the lander to subsonic speed "
+            "(ballistic coefficient 9.6 kg/m^2); on the ballistic chute the lander sinks at "
+            "~80 m/s, so after ~120 s it is near the 3500 m jettison altitude with nothing "
+            "left to glide"),  # fmt: skip
+    Control("t2", "s", 0.0, 60.0, 30, "value", "first steering event, after the firewire",
+            _GLIDE + "; the first turn must come early (within the first fifth)"),
+    Control("t3", "s", 0.0, 150.0, 35, "value", "second steering event, after the first",
+            _GLIDE + " (skipped if the jettison comes first)"),
+    Control("t4", "s", 0.0, 150.0, 40, "value", "third steering event, after the second",
+            _GLIDE + " (skipped if the jettison comes first)"),
+    Control("t5", "s", 0.5, 5.0, 255, "value", "engine start, after the jettison at 1000 m "
+            "above the surface (event 250)",
+            "0.5 s lets the parafoil clear the lander; the lander leaves the parafoil sinking "
+            "at ~45 m/s and falls at up to 3.7 m/s^2, while full thrust brakes it at only "
+            "(2680 - 1660) N / 447 kg = 2.3 m/s^2: starting later than ~4-5 s it can no "
+            "longer stop before the ground"),  # fmt: skip
+    Control("t6", "s", 0.0, 60.0, 260, "value", "second thrust event, after the first",
+            "the powered descent from ~1000 m lasts 20-60 s (braking from ~60 m/s at "
+            "1-2.3 m/s^2); 60 s of full thrust would burn 82 kg of the 100 kg"),
+    Control("t7", "s", 0.0, 60.0, 265, "value", "third thrust event, after the second",
+            "as t6; the last segment then runs until touchdown"),
+    Control("b1", "deg", -60.0, 60.0, 30, "bnkpc(1)", "bank of steering event 1",
+            _PARAFOIL_BANK),
+    Control("b2", "deg", -60.0, 60.0, 35, "bnkpc(1)", "bank of steering event 2",
+            _PARAFOIL_BANK),
+    Control("b3", "deg", -60.0, 60.0, 40, "bnkpc(1)", "bank of steering event 3",
+            _PARAFOIL_BANK),
+    Control("b4", "deg", -90.0, 90.0, 255, "bnkpc(1)", "bank of thrust event 1", _THRUST_BANK),
+    Control("b5", "deg", -90.0, 90.0, 260, "bnkpc(1)", "bank of thrust event 2", _THRUST_BANK),
+    Control("b6", "deg", -90.0, 90.0, 265, "bnkpc(1)", "bank of thrust event 3", _THRUST_BANK),
+    Control("br1", "deg/s", -2.0, 2.0, 30, "bnkpc(2)", "bank rate of steering event 1",
+            _BANK_RATE),
+    Control("br2", "deg/s", -2.0, 2.0, 35, "bnkpc(2)", "bank rate of steering event 2",
+            _BANK_RATE),
+    Control("br3", "deg/s", -2.0, 2.0, 40, "bnkpc(2)", "bank rate of steering event 3",
+            _BANK_RATE),
+    Control("aoa1", "deg", -135.0, -45.0, 255, "alppc(1)", "angle of attack, thrust event 1",
+            _THRUST_TILT),
+    Control("aoa2", "deg", -135.0, -45.0, 260, "alppc(1)", "angle of attack, thrust event 2",
+            _THRUST_TILT),
+    Control("aoa3", "deg", -135.0, -45.0, 265, "alppc(1)", "angle of attack, thrust event 3",
+            _THRUST_TILT),
+    Control("ss1", "deg", -45.0, 45.0, 255, "betpc(1)", "sideslip, thrust event 1",
+            "sideslip tilts the thrust sideways off the retro direction: " + _THRUST_TILT),
+    Control("ss2", "deg", -45.0, 45.0, 260, "betpc(1)", "sideslip, thrust event 2",
+            "as ss1"),
+    Control("ss3", "deg", -45.0, 45.0, 265, "betpc(1)", "sideslip, thrust event 3",
+            "as ss1"),
+    Control("thr1", "-", 0.0, 1.0, 255, "etapc(1)", "throttle, thrust event 1", _THROTTLE),
+    Control("thr2", "-", 0.0, 1.0, 260, "etapc(1)", "throttle, thrust event 2", _THROTTLE),
+    Control("thr3", "-", 0.0, 1.0, 265, "etapc(1)", "throttle, thrust event 3", _THROTTLE),
+)  # fmt: skip
+
+NAMES: tuple[str, ...] = tuple(c.name for c in CONTROLS)
+DIMS = len(CONTROLS)
+_INDEX = {name: i for i, name in enumerate(NAMES)}
+
+
+def control(name: str) -> Control:
+    """The control called ``name`` (``KeyError`` if none)."""
+    return CONTROLS[_INDEX[name]]
+
+
+@dataclass(frozen=True)
+class ControlSpace:
+    """The search box: per-control bounds, the table's unless overridden.
+
+    Build with :func:`control_space`; ``lower`` and ``upper`` are in :data:`NAMES` order.
+    """
+
+    lower: tuple[float, ...]
+    upper: tuple[float, ...]
+
+    def arrays(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """The bounds as two ``(25,)`` arrays."""
+        return np.array(self.lower), np.array(self.upper)
+
+    def bound(self, name: str) -> tuple[float, float]:
+        """``(lower, upper)`` of one control."""
+        i = _INDEX[name]
+        return self.lower[i], self.upper[i]
+
+
+def control_space(overrides: Mapping[str, object] | None = None) -> ControlSpace:
+    """The search box with ``overrides`` (``{name: [lower, upper]}``) applied.
+
+    Raises
+    ------
+    MplcliError
+        For an unknown control name or a bound pair that is not two finite numbers with
+        lower < upper.
+    """
+    lower = [c.lower for c in CONTROLS]
+    upper = [c.upper for c in CONTROLS]
+    for name, pair in (overrides or {}).items():
+        if name not in _INDEX:
+            raise MplcliError(
+                f"bounds: unknown control {name!r}; the controls are {', '.join(NAMES)}"
+            )
+        try:
+            lo, hi = (float(v) for v in pair)  # type: ignore[attr-defined]
+        except (TypeError, ValueError):
+            raise MplcliError(
+                f"bounds.{name}: expected [lower, upper] (two numbers), got {pair!r}"
+            ) from None
+        if not (np.isfinite(lo) and np.isfinite(hi) and lo < hi):
+            raise MplcliError(f"bounds.{name}: need finite lower < upper, got [{lo}, {hi}]")
+        lower[_INDEX[name]], upper[_INDEX[name]] = lo, hi
+    return ControlSpace(tuple(lower), tuple(upper))
+
+
+def as_vector(x: object) -> NDArray[np.float64]:
+    """``x`` as a ``(25,)`` float array (a sequence in :data:`NAMES` order, or a mapping)."""
+    if isinstance(x, Mapping):
+        missing = [n for n in NAMES if n not in x]
+        if missing:
+            raise MplcliError(f"control vector: missing {', '.join(missing)}")
+        return np.array([float(x[n]) for n in NAMES])
+    arr = np.asarray(x, dtype=float)
+    if arr.shape != (DIMS,):
+        raise MplcliError(f"control vector: expected {DIMS} values, got shape {arr.shape}")
+    return arr
+
+
+def template_params(
+    state: Mapping[str, float],
+    x: object,
+    target: Mapping[str, float] | None = None,
+    title: str | None = None,
+) -> dict[str, object]:
+    """Parameters of ``templates/mpl.inp.j2`` for one handoff state and control vector.
+
+    Values are plain Python floats, which Jinja prints with ``repr``: the rendered deck
+    holds every number exactly (a deck parsed back gives the same floats).
+    """
+    vec = as_vector(x)
+    params: dict[str, object] = {k: float(state[k]) for k in STATE_PARAMS}
+    params.update({name: float(v) for name, v in zip(NAMES, vec, strict=True)})
+    params.update({k: float(v) for k, v in {**DEFAULT_TARGET, **(target or {})}.items()})
+    if title is not None:
+        params["title"] = title
+    return params
+
+
+def render_state_text(
+    state: Mapping[str, float],
+    x: object,
+    target: Mapping[str, float] | None = None,
+    title: str | None = None,
+) -> str:
+    """The MPL deck text for one state and control vector."""
+    from mplcli.deck.render import render_text
+
+    return render_text("mpl", template_params(state, x, target, title))
+
+
+def render_state_deck(
+    state: Mapping[str, float],
+    x: object,
+    output: str | Path,
+    target: Mapping[str, float] | None = None,
+) -> None:
+    """Render, check and atomically write the MPL deck of one state and control vector."""
+    from mplcli.deck.render import render_deck
+
+    render_deck("mpl", template_params(state, x, target, Path(output).name), output)
+
+
+def deck_targets() -> tuple[tuple[int, str, int | None], ...]:
+    """Per control, ``(event, input name, index or None)``; ``"value"`` is the criterion."""
+    return tuple((c.event, c.deck_name, c.deck_index) for c in CONTROLS)

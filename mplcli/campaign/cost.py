@@ -1,0 +1,306 @@
+"""The trajectory cost of the seed's Appendix D, as pure numpy over one flown trajectory.
+
+A trajectory is a mapping of output name -> 1-D array (the engine's record: ``time``,
+``event``, ``gdalt``, ``gdlat``, ``long``, ``ur``, ``vr``, ``wr``, ``wprop``, ``thrust``,
+``eta``, ``bnkang``, ...), its last row the end of the flight. :func:`evaluate` returns a
+:class:`CostBreakdown`: the total and every term, so the best particle's terms can be kept.
+
+Terms (each multiplied by its weight from :class:`CostConfig`; the seed's weights are the
+defaults, see ``mplcli/data/campaign.toml``):
+
+``end_alt``
+    ``(altref - gdalt_end)^2``; ending more than ``altitude_tol_m`` *above* the surface
+    (the lander never came down) multiplies the difference by ``above_surface_factor``
+    (1e6) before squaring, as the seed did.
+``end_north``, ``end_east``
+    Squared north and east offsets of the end point from the target (m^2).
+``end_ur``, ``end_vr``, ``end_wr``
+    Squared end velocity components (the target velocity is zero).
+``dist``, ``speed``
+    ``sqrt(end_alt + end_north + end_east)`` (m) and the end speed (m/s). Their weights
+    switch when the end is within ``near_m``: far from the target distance dominates
+    (1000 vs 250), near it speed does (250 vs 1000), the seed's commented-out rule.
+``engine_alt``, ``engine_north``, ``engine_east``, ``engine_ur``, ``engine_vr``, ``engine_wr``
+    The same at engine start (first row with thrust > 0), against a point
+    ``engine_agl_m`` above the target; ``no_engine_cost`` (1e9) each if the engine never
+    started.
+``propellant_deficit``
+    ``-wprop_end * 1e99`` if the end propellant is negative (the seed's term; the engine
+    cuts at zero, so it stays 0 unless a model lets propellant go negative).
+``propellant_used``
+    Propellant burned (N): the "distant third" objective.
+``track_alt``, ``track_north``, ``track_east``, ``glide``, ``altdiff``, ``delta``
+    The seed's zero-weight extras: squared offsets summed over the last sixth of the
+    record, ``1 / time_end``, the largest altitude rise between records, and the sum of the
+    increases of the horizontal distance to the target.
+
+Then, in the seed's order:
+
+1. constraint check (before anything else): a parafoil-phase bank beyond
+   ``parafoil_bank_limit_deg``, a thrust-phase bank beyond ``thrust_bank_limit_deg``, or a
+   throttle outside ``[eta_min, eta_max]`` -> cost ``constraint_cost`` (1e99);
+2. goal shortcuts: ``dist <= goal_m`` and ``speed <= goal_mps`` -> 0;
+   ``dist <= near_m`` and ``speed <= near_mps`` -> cost / ``near_divisor``; otherwise a
+   run ending more than ``lost_min_m`` away and farther than it started -> x ``lost_factor``;
+3. out of propellant (it reached zero) -> x ``out_of_propellant_factor`` (1e15);
+4. below the surface (``min gdalt < altref - altitude_tol_m``) -> x ``below_surface_factor``
+   (1e55).
+
+Differences from the seed's listing, which had bugs: distances use the true local radii
+(the listing's Mars radius was ``3393940 + 3376780/2``, and it ignored ``cos(lat)`` for
+east distances); the engine-start latitude and longitude terms are in metres (the listing
+squared degrees, making them ~1e-10 of the others: the default weights keep that small
+influence, see the config); "farther than it started" compares with the start (the listing
+compared the end distance with itself).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+from mplcli.errors import MplcliError
+
+Array = NDArray[np.float64]
+
+#: Every term, in the order results tables list them.
+TERMS: tuple[str, ...] = (
+    "end_alt", "end_north", "end_east", "end_ur", "end_vr", "end_wr", "dist", "speed",
+    "engine_alt", "engine_north", "engine_east", "engine_ur", "engine_vr", "engine_wr",
+    "propellant_deficit", "propellant_used",
+    "track_alt", "track_north", "track_east", "glide", "altdiff", "delta",
+)  # fmt: skip
+
+#: The seed's weights (Appendix D); ``dist`` and ``speed`` switch near the target.
+SEED_WEIGHTS: dict[str, float] = {
+    "end_alt": 10.0, "end_north": 10.0, "end_east": 10.0,
+    "end_ur": 10.0, "end_vr": 10.0, "end_wr": 30.0,
+    "engine_alt": 10.0, "engine_north": 3e-9, "engine_east": 3e-9,
+    "engine_ur": 0.0, "engine_vr": 0.0, "engine_wr": 0.0,
+    "propellant_deficit": 10.0, "propellant_used": 0.0,
+    "track_alt": 0.0, "track_north": 0.0, "track_east": 0.0,
+    "glide": 0.0, "altdiff": 0.0, "delta": 0.0,
+}  # fmt: skip
+
+#: Mars spheroid of the MPL deck (m).
+RE_M = 3393940.0
+RP_M = 3376780.0
+
+
+@dataclass(frozen=True)
+class CostConfig:
+    """Weights, limits, penalties and shortcuts of the cost (defaults: the seed's)."""
+
+    weights: Mapping[str, float] = field(default_factory=lambda: dict(SEED_WEIGHTS))
+    dist_weight_far: float = 1000.0
+    speed_weight_far: float = 250.0
+    dist_weight_near: float = 250.0
+    speed_weight_near: float = 1000.0
+    parafoil_bank_limit_deg: float = 60.0
+    thrust_bank_limit_deg: float = 90.0
+    eta_min: float = 0.0
+    eta_max: float = 1.0
+    constraint_cost: float = 1e99
+    altitude_tol_m: float = 0.1
+    above_surface_factor: float = 1e6
+    engine_agl_m: float = 1000.0
+    no_engine_cost: float = 1e9
+    goal_m: float = 1.0
+    goal_mps: float = 1.0
+    near_m: float = 10.0
+    near_mps: float = 5.0
+    near_divisor: float = 10.0
+    lost_min_m: float = 5000.0
+    lost_factor: float = 1e6
+    out_of_propellant_factor: float = 1e15
+    propellant_tol_n: float = 1e-9
+    below_surface_factor: float = 1e55
+    jettison_event: float = 250.0
+    firewire_event: float = 25.0
+
+    def __post_init__(self) -> None:
+        unknown = sorted(set(self.weights) - set(TERMS) - {"dist", "speed"})
+        if unknown:
+            raise MplcliError(
+                f"cost weights: unknown term(s) {', '.join(unknown)}; terms are "
+                + ", ".join(t for t in TERMS if t not in ("dist", "speed"))
+            )
+        if "dist" in self.weights or "speed" in self.weights:
+            raise MplcliError(
+                "cost weights: set dist and speed with dist_weight_far/near and "
+                "speed_weight_far/near"
+            )
+        merged = {**{t: 0.0 for t in SEED_WEIGHTS}, **dict(self.weights)}
+        for k, v in merged.items():
+            if not (isinstance(v, int | float) and math.isfinite(v) and v >= 0):
+                raise MplcliError(f"cost weights: {k} must be a finite number >= 0, got {v!r}")
+        object.__setattr__(self, "weights", {k: float(v) for k, v in merged.items()})
+
+
+@dataclass(frozen=True)
+class CostBreakdown:
+    """The cost of one trajectory and everything that went into it."""
+
+    cost: float
+    terms: dict[str, float]
+    weights: dict[str, float]
+    miss_distance_m: float
+    touchdown_speed_mps: float
+    constraint: str  # "" or which limit was broken
+    goal: str  # "met" (<= goal_m, goal_mps), "near" (cost / near_divisor) or ""
+    lost: bool
+    out_of_propellant: bool
+    below_surface: bool
+
+    @property
+    def why(self) -> str:
+        """A short reason a user reads: the penalties and limits that applied."""
+        parts = []
+        if self.constraint:
+            parts.append(f"constraint: {self.constraint}")
+        if self.below_surface:
+            parts.append("below the surface")
+        if self.out_of_propellant:
+            parts.append("out of propellant")
+        if self.lost:
+            parts.append("ended farther away than it started")
+        if self.goal:
+            parts.append(f"goal {self.goal}")
+        return "; ".join(parts)
+
+
+def local_offsets_m(
+    gdlat: Array, long: Array, target: Mapping[str, float], re: float = RE_M, rp: float = RP_M
+) -> tuple[Array, Array]:
+    """North and east offsets (m) of points from the target, in its local tangent plane.
+
+    Uses the spheroid's meridional and prime-vertical radii of curvature at the target's
+    geodetic latitude (accurate to ~1e-5 relative over tens of kilometres).
+    """
+    lat0 = math.radians(target["latrefgd"])
+    e2 = 1.0 - (rp * rp) / (re * re)
+    w = math.sqrt(1.0 - e2 * math.sin(lat0) ** 2)
+    r_meridian = re * (1.0 - e2) / w**3
+    r_normal = re / w
+    dlat = np.radians(np.asarray(gdlat, dtype=float) - target["latrefgd"])
+    dlon = np.asarray(long, dtype=float) - target["lonref"]
+    dlon = np.radians((dlon + 180.0) % 360.0 - 180.0)
+    north = r_meridian * dlat
+    east = r_normal * math.cos(lat0) * dlon
+    return north, east
+
+
+def _first_index(event: Array, number: float) -> int | None:
+    hits = np.flatnonzero(event == number)
+    return int(hits[0]) if hits.size else None
+
+
+def _constraint(traj: Mapping[str, Array], cfg: CostConfig) -> str:
+    event = np.asarray(traj["event"], dtype=float)
+    bank = np.asarray(traj["bnkang"], dtype=float)
+    eta = np.asarray(traj["eta"], dtype=float)
+    thrust = np.asarray(traj["thrust"], dtype=float)
+    foil = (event >= cfg.firewire_event) & (event < cfg.jettison_event)
+    if foil.any() and np.max(np.abs(bank[foil])) > cfg.parafoil_bank_limit_deg:
+        return f"parafoil bank beyond +-{cfg.parafoil_bank_limit_deg:g} deg"
+    powered = thrust > 0
+    if powered.any() and np.max(np.abs(bank[powered])) > cfg.thrust_bank_limit_deg:
+        return f"thrust-phase bank beyond +-{cfg.thrust_bank_limit_deg:g} deg"
+    if powered.any() and (np.max(eta[powered]) > cfg.eta_max or np.min(eta[powered]) < cfg.eta_min):
+        return f"throttle outside [{cfg.eta_min:g}, {cfg.eta_max:g}]"
+    return ""
+
+
+def evaluate(
+    traj: Mapping[str, Array], target: Mapping[str, float], cfg: CostConfig
+) -> CostBreakdown:
+    """The Appendix D cost of one trajectory (see the module docstring).
+
+    Parameters
+    ----------
+    traj
+        Output name -> 1-D array, one entry per record, the last the end of the flight.
+    target
+        ``lonref``, ``latrefgd`` (deg) and ``altref`` (m).
+    cfg
+        Weights, limits and penalties.
+    """
+    w = dict(cfg.weights)
+    gdalt = np.asarray(traj["gdalt"], dtype=float)
+    north, east = local_offsets_m(traj["gdlat"], traj["long"], target)
+    ur, vr, wr = (np.asarray(traj[k], dtype=float) for k in ("ur", "vr", "wr"))
+    wprop = np.asarray(traj["wprop"], dtype=float)
+    thrust = np.asarray(traj["thrust"], dtype=float)
+    time = np.asarray(traj["time"], dtype=float)
+    altref = float(target["altref"])
+
+    dalt = gdalt - altref
+    miss = float(math.sqrt(dalt[-1] ** 2 + north[-1] ** 2 + east[-1] ** 2))
+    speed = float(math.sqrt(ur[-1] ** 2 + vr[-1] ** 2 + wr[-1] ** 2))
+    terms: dict[str, float] = dict.fromkeys(TERMS, 0.0)
+
+    constraint = _constraint(traj, cfg)
+    if constraint:
+        return CostBreakdown(
+            cfg.constraint_cost, terms, w, miss, speed, constraint, "", False, False, False
+        )
+
+    end_alt = altref - gdalt[-1]
+    if -end_alt > cfg.altitude_tol_m:
+        end_alt *= cfg.above_surface_factor
+    terms["end_alt"] = end_alt**2
+    terms["end_north"] = float(north[-1] ** 2)
+    terms["end_east"] = float(east[-1] ** 2)
+    terms["end_ur"], terms["end_vr"], terms["end_wr"] = (float(v[-1] ** 2) for v in (ur, vr, wr))
+    dist = math.sqrt(terms["end_alt"] + terms["end_north"] + terms["end_east"])
+    terms["dist"], terms["speed"] = dist, speed
+
+    on = np.flatnonzero(thrust > 0)
+    if on.size:
+        i = int(on[0])
+        terms["engine_alt"] = float((altref + cfg.engine_agl_m - gdalt[i]) ** 2)
+        terms["engine_north"], terms["engine_east"] = float(north[i] ** 2), float(east[i] ** 2)
+        terms["engine_ur"], terms["engine_vr"], terms["engine_wr"] = (
+            float(v[i] ** 2) for v in (ur, vr, wr)
+        )
+    else:
+        for k in ("alt", "north", "east", "ur", "vr", "wr"):
+            terms[f"engine_{k}"] = cfg.no_engine_cost
+
+    terms["propellant_deficit"] = float(-wprop[-1] * 1e99) if wprop[-1] < 0 else 0.0
+    terms["propellant_used"] = float(wprop[0] - wprop[-1])
+    tail = slice(len(gdalt) - max(len(gdalt) // 6, 1), None)
+    terms["track_alt"] = float(np.sum(dalt[tail] ** 2))
+    terms["track_north"] = float(np.sum(north[tail] ** 2))
+    terms["track_east"] = float(np.sum(east[tail] ** 2))
+    terms["glide"] = float(1.0 / time[-1]) if time[-1] > 0 else 0.0
+    terms["altdiff"] = float(np.max(np.diff(gdalt))) if len(gdalt) > 1 else 0.0
+    ground = np.hypot(north, east)
+    rises = np.diff(ground)
+    terms["delta"] = float(np.sum(rises[rises > 0]))
+
+    near = dist <= cfg.near_m
+    w["dist"] = cfg.dist_weight_near if near else cfg.dist_weight_far
+    w["speed"] = cfg.speed_weight_near if near else cfg.speed_weight_far
+    cost = float(sum(terms[k] * w[k] for k in TERMS))
+
+    out_of_propellant = bool(np.min(wprop) <= cfg.propellant_tol_n)
+    goal, lost = "", False
+    if dist <= cfg.goal_m and speed <= cfg.goal_mps and not out_of_propellant:
+        cost, goal = 0.0, "met"
+    elif dist <= cfg.near_m and speed <= cfg.near_mps and not out_of_propellant:
+        cost, goal = cost / cfg.near_divisor, "near"
+    elif dist > cfg.lost_min_m:
+        start = math.sqrt(dalt[0] ** 2 + north[0] ** 2 + east[0] ** 2)
+        if dist > start:
+            cost, lost = cost * cfg.lost_factor, True
+    if out_of_propellant:
+        cost *= cfg.out_of_propellant_factor
+    below = bool(np.min(gdalt) < altref - cfg.altitude_tol_m)
+    if below:
+        cost *= cfg.below_surface_factor
+    return CostBreakdown(cost, terms, w, miss, speed, "", goal, lost, out_of_propellant, below)

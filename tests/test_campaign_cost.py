@@ -1,0 +1,231 @@
+"""The Appendix D cost on hand-built trajectories, the control table, and the MPL template."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from mplcli.campaign.config import load_config
+from mplcli.campaign.controls import (
+    CONTROLS,
+    NAMES,
+    control_space,
+    render_state_text,
+    template_params,
+)
+from mplcli.campaign.cost import CostConfig, evaluate, local_offsets_m
+from mplcli.deck import load_deck, parse_text
+from mplcli.deck.render import render_text
+from mplcli.errors import MplcliError
+
+TARGET = {"lonref": 93.8023, "latrefgd": -15.8384, "altref": 2500.0}
+STATE = {
+    "gdalt": 13247.23925, "azvelr": 102.79617, "gammar": -21.07023,
+    "gdlat": -15.812887, "long": 93.666346, "velr": 501.01721,
+}  # fmt: skip
+# the controls written in decks/mpl_firewire.dat, mpl_bank.dat and mpl_thrust.dat
+DECK_CONTROLS = {
+    "t1": 20.0, "t2": 5.0, "t3": 30.0, "t4": 30.0, "t5": 0.5, "t6": 10.0, "t7": 10.0,
+    "b1": 20.0, "b2": -10.0, "b3": 0.0, "b4": 0.0, "b5": 0.0, "b6": 0.0,
+    "br1": 0.0, "br2": 0.0, "br3": 0.0, "aoa1": 0.0, "aoa2": 0.0, "aoa3": 0.0,
+    "ss1": 0.0, "ss2": 0.0, "ss3": 0.0, "thr1": 0.8, "thr2": 0.8, "thr3": 0.8,
+}  # fmt: skip
+DEG_N = 3376780.0 * math.pi / 180  # rough metres per degree, to place hand-built points
+
+
+def flight(
+    end_north_m: float = 0.0,
+    end_east_m: float = 0.0,
+    end_alt_m: float = 2500.0,
+    end_vel: tuple[float, float, float] = (0.0, 0.0, 0.0),
+    start_offset_m: float = 8000.0,
+    wprop_end: float = 200.0,
+    bank: float = 0.0,
+    eta: float = 0.6,
+    min_alt: float | None = None,
+    engine: bool = True,
+) -> dict[str, np.ndarray]:
+    """A 7-row record: handoff, parafoil, jettison at 3500 m, engine, ..., the end point."""
+    north0, east0 = local_offsets_m(np.array([TARGET["latrefgd"]]), np.array([TARGET["lonref"]]),
+                                    TARGET)  # fmt: skip
+    assert abs(north0[0]) < 1e-9 and abs(east0[0]) < 1e-9
+    # place points by inverting the local offsets (exact: they are linear in lat/long)
+    lat1 = TARGET["latrefgd"] + 1.0
+    n1, _ = local_offsets_m(np.array([lat1]), np.array([TARGET["lonref"]]), TARGET)
+    _, e1 = local_offsets_m(np.array([TARGET["latrefgd"]]), np.array([TARGET["lonref"] + 1.0]),
+                            TARGET)  # fmt: skip
+    per_n, per_e = float(n1[0]), float(e1[0])
+    north = np.array([start_offset_m, 3000.0, 500.0, 300.0, 100.0, 20.0, end_north_m])
+    east = np.array([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, end_east_m])
+    gdalt = np.array([13000.0, 8000.0, 3600.0, 3500.0, 3000.0, 2600.0, end_alt_m])
+    if min_alt is not None:
+        gdalt[5] = min_alt
+    thrust = np.array([0, 0, 0, 1500.0, 1500.0, 1500.0, 0.0]) * (1.0 if engine else 0.0)
+    return {
+        "time": np.array([0.0, 30.0, 150.0, 151.0, 160.0, 175.0, 190.0]),
+        "event": np.array([1.0, 30.0, 250.0, 255.0, 260.0, 265.0, 499.0]),
+        "gdalt": gdalt,
+        "gdlat": TARGET["latrefgd"] + north / per_n,
+        "long": TARGET["lonref"] + east / per_e,
+        "ur": np.array([0, 40, 40, 30, 10, 2, end_vel[0]], dtype=float),
+        "vr": np.array([0, 0, 0, 0, 0, 0, end_vel[1]], dtype=float),
+        "wr": np.array([90, 45, 45, 40, 20, 5, end_vel[2]], dtype=float),
+        "wprop": np.array([372, 372, 372, 370, 300, 250, wprop_end], dtype=float),
+        "thrust": thrust,
+        "eta": np.where(thrust > 0, eta, 0.0),
+        "bnkang": np.array([0, bank, bank, 0, 0, 0, 0], dtype=float),
+    }
+
+
+CFG = CostConfig()
+ENGINE_N = 3e-9 * 300.0**2  # the engine starts 300 m north of the target
+
+
+def test_perfect_landing_meets_the_goal() -> None:
+    out = evaluate(flight(), TARGET, CFG)
+    assert out.cost == 0.0 and out.goal == "met"
+    assert out.miss_distance_m == pytest.approx(0.0, abs=1e-6)
+
+
+def test_near_target_is_cost_over_ten_with_near_weights() -> None:
+    out = evaluate(flight(end_north_m=5.0, end_vel=(0.0, 0.0, 2.0)), TARGET, CFG)
+    # end_north 25 * 10, end_wr 4 * 30, dist 5 * 250 (near), speed 2 * 1000 (near)
+    assert out.goal == "near"
+    assert out.terms["end_north"] == pytest.approx(25.0, rel=1e-9)
+    assert out.cost == pytest.approx((250 + 120 + 1250 + 2000 + ENGINE_N) / 10, rel=1e-9)
+    assert out.miss_distance_m == pytest.approx(5.0, rel=1e-9)
+    assert out.touchdown_speed_mps == pytest.approx(2.0)
+
+
+def test_one_metre_but_fast_is_not_the_goal() -> None:
+    out = evaluate(flight(end_east_m=0.5, end_vel=(0.0, 0.0, 6.0)), TARGET, CFG)
+    # speed 6 > 5 m/s: no shortcut; dist 0.5 <= 10 so the near weights apply
+    expected = 0.25 * 10 + 36 * 30 + 0.5 * 250 + 6 * 1000 + ENGINE_N
+    assert out.goal == "" and out.cost == pytest.approx(expected, rel=1e-9)
+
+
+def test_far_uses_far_weights() -> None:
+    out = evaluate(flight(end_east_m=100.0), TARGET, CFG)
+    assert out.terms["end_east"] == pytest.approx(1e4, rel=1e-9)
+    assert out.cost == pytest.approx(1e4 * 10 + 100 * 1000 + ENGINE_N, rel=1e-9)
+
+
+def test_engine_start_terms() -> None:
+    traj = flight()
+    traj["gdalt"][3] = 3300.0  # engine starts 200 m low, 300 m north of the target
+    out = evaluate(traj, TARGET, CFG)
+    assert out.terms["engine_alt"] == pytest.approx(200.0**2)
+    assert out.terms["engine_north"] == pytest.approx(300.0**2, rel=1e-9)
+    assert out.terms["engine_ur"] == pytest.approx(30.0**2)
+    assert out.cost == 0.0  # the goal shortcut still wins
+    off = evaluate(flight(end_east_m=50.0, engine=False), TARGET, CFG)
+    assert off.terms["engine_alt"] == CFG.no_engine_cost
+    assert off.cost == pytest.approx(2500 * 10 + 50 * 1000 + 10 * 1e9 + 2 * 3e-9 * 1e9)
+
+
+def test_ending_above_the_surface_is_amplified() -> None:
+    out = evaluate(flight(end_alt_m=2501.0), TARGET, CFG)
+    assert out.terms["end_alt"] == pytest.approx(1e12)
+    assert out.terms["dist"] == pytest.approx(1e6)
+    just = evaluate(flight(end_alt_m=2500.05), TARGET, CFG)  # within the 0.1 m tolerance
+    assert just.goal == "met"
+
+
+def test_below_the_surface_is_a_crash() -> None:
+    out = evaluate(flight(end_north_m=20.0, min_alt=2450.0), TARGET, CFG)
+    assert out.below_surface
+    assert out.cost == pytest.approx((400 * 10 + 20 * 1000 + ENGINE_N) * 1e55, rel=1e-9)
+
+
+def test_out_of_propellant() -> None:
+    out = evaluate(flight(end_north_m=20.0, wprop_end=0.0), TARGET, CFG)
+    assert out.out_of_propellant
+    assert out.cost == pytest.approx((400 * 10 + 20 * 1000 + ENGINE_N) * 1e15, rel=1e-9)
+    # even a perfect end does not count as the goal without propellant
+    assert evaluate(flight(wprop_end=0.0), TARGET, CFG).goal == ""
+
+
+def test_farther_than_at_the_start_is_lost() -> None:
+    # the start is 10.5 km above and 5 km north of the target: 11.6 km away
+    lost = evaluate(flight(end_north_m=12000.0, start_offset_m=5000.0), TARGET, CFG)
+    base = 12000.0**2 * 10 + 12000.0 * 1000
+    assert lost.lost and lost.cost == pytest.approx(base * 1e6, rel=1e-6)
+    came_closer = evaluate(flight(end_north_m=12000.0, start_offset_m=20000.0), TARGET, CFG)
+    assert not came_closer.lost and came_closer.cost == pytest.approx(base, rel=1e-6)
+    # within lost_min_m (5 km) the penalty never applies, even when farther than the start
+    near = flight(end_north_m=4000.0, start_offset_m=0.0)
+    near["gdalt"][0] = 2500.0
+    assert not evaluate(near, TARGET, CFG).lost
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "reason"),
+    [({"bank": 61.0}, "parafoil bank"), ({"bank": -70.0}, "parafoil bank"),
+     ({"eta": 1.2}, "throttle"), ({"eta": -0.1}, "throttle")],
+)  # fmt: skip
+def test_constraints_cost_1e99(kwargs: dict[str, float], reason: str) -> None:
+    out = evaluate(flight(**kwargs), TARGET, CFG)
+    assert out.cost == 1e99 and reason in out.constraint
+    assert evaluate(flight(bank=59.0), TARGET, CFG).cost == 0.0
+
+
+def test_thrust_phase_bank_limit() -> None:
+    traj = flight()
+    traj["bnkang"][4] = 95.0
+    assert "thrust-phase" in evaluate(traj, TARGET, CFG).constraint
+
+
+def test_weights_come_from_the_config() -> None:
+    cfg = load_config(overrides={"cost": {"weights": {"end_east": 1.0}, "dist_weight_far": 0}})
+    out = evaluate(flight(end_east_m=100.0), TARGET, cfg.cost)
+    assert out.cost == pytest.approx(1e4 + ENGINE_N, rel=1e-9)
+    with pytest.raises(MplcliError, match="unknown term"):
+        load_config(overrides={"cost": {"weights": {"end_esat": 1.0}}})
+
+
+def test_local_offsets_match_spheroid_chords() -> None:
+    # small offsets: the tangent-plane distance equals the chord between spheroid points
+    re, rp = 3393940.0, 3376780.0
+
+    def ecef(lat: float, lon: float) -> np.ndarray:
+        e2 = 1 - rp**2 / re**2
+        la, lo = math.radians(lat), math.radians(lon)
+        n = re / math.sqrt(1 - e2 * math.sin(la) ** 2)
+        return np.array([n * math.cos(la) * math.cos(lo), n * math.cos(la) * math.sin(lo),
+                         n * (1 - e2) * math.sin(la)])  # fmt: skip
+
+    lat, lon = TARGET["latrefgd"] + 0.002, TARGET["lonref"] - 0.003
+    north, east = local_offsets_m(np.array([lat]), np.array([lon]), TARGET)
+    chord = np.linalg.norm(ecef(lat, lon) - ecef(TARGET["latrefgd"], TARGET["lonref"]))
+    assert math.hypot(north[0], east[0]) == pytest.approx(chord, rel=1e-5)
+
+
+def test_template_renders_the_hand_written_mpl_deck(decks_dir) -> None:  # type: ignore[no-untyped-def]
+    text = render_text("mpl", template_params(STATE, DECK_CONTROLS))
+    rendered = parse_text(text, "rendered.inp")
+    assert rendered.same_content(load_deck(decks_dir / "mpl.inp"))
+
+
+def test_every_control_lands_where_the_table_says() -> None:
+    rng = np.random.default_rng(3)
+    lower, upper = control_space().arrays()
+    x = lower + rng.random(len(NAMES)) * (upper - lower)
+    deck = parse_text(render_state_text(STATE, x), "x.inp")
+    for value, c in zip(x, CONTROLS, strict=True):
+        event = deck.event(c.event)
+        got = event.value if c.variable == "value" else event.inputs[c.deck_name][c.deck_index]
+        assert got == value, c.name  # exact: the template prints repr floats
+
+
+def test_control_table_order_and_bounds() -> None:
+    assert NAMES[:7] == ("t1", "t2", "t3", "t4", "t5", "t6", "t7")
+    assert NAMES[-3:] == ("thr1", "thr2", "thr3") and len(NAMES) == 25
+    assert all(c.lower < c.upper and c.argument for c in CONTROLS)
+    space = control_space({"t1": [5, 50]})
+    assert space.bound("t1") == (5.0, 50.0)
+    with pytest.raises(MplcliError, match="unknown control"):
+        control_space({"t9": [0, 1]})
+    with pytest.raises(MplcliError, match="lower < upper"):
+        control_space({"t1": [5, 5]})
