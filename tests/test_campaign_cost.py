@@ -95,7 +95,7 @@ def test_near_target_is_cost_over_ten_with_near_weights() -> None:
     assert out.goal == "near"
     assert out.terms["end_north"] == pytest.approx(25.0, rel=1e-9)
     assert out.cost == pytest.approx((250 + 120 + 1250 + 2000 + ENGINE_N) / 10, rel=1e-9)
-    assert out.miss_distance_m == pytest.approx(5.0, rel=1e-9)
+    assert out.miss_distance_m == pytest.approx(5.0, rel=1e-6)  # chord vs tangent plane
     assert out.touchdown_speed_mps == pytest.approx(2.0)
 
 
@@ -189,12 +189,13 @@ def test_local_offsets_match_spheroid_chords() -> None:
     # small offsets: the tangent-plane distance equals the chord between spheroid points
     re, rp = 3393940.0, 3376780.0
 
-    def ecef(lat: float, lon: float) -> np.ndarray:
+    def ecef(lat: float, lon: float, h: float = 2500.0) -> np.ndarray:
         e2 = 1 - rp**2 / re**2
         la, lo = math.radians(lat), math.radians(lon)
         n = re / math.sqrt(1 - e2 * math.sin(la) ** 2)
-        return np.array([n * math.cos(la) * math.cos(lo), n * math.cos(la) * math.sin(lo),
-                         n * (1 - e2) * math.sin(la)])  # fmt: skip
+        return np.array([(n + h) * math.cos(la) * math.cos(lo),
+                         (n + h) * math.cos(la) * math.sin(lo),
+                         (n * (1 - e2) + h) * math.sin(la)])  # fmt: skip
 
     lat, lon = TARGET["latrefgd"] + 0.002, TARGET["lonref"] - 0.003
     north, east = local_offsets_m(np.array([lat]), np.array([lon]), TARGET)

@@ -43,8 +43,12 @@ Then, in the seed's order:
    ``dist <= near_m`` and ``speed <= near_mps`` -> cost / ``near_divisor``; otherwise a
    run ending more than ``lost_min_m`` away and farther than it started -> x ``lost_factor``;
 3. out of propellant (it reached zero) -> x ``out_of_propellant_factor`` (1e15);
-4. below the surface (``min gdalt < altref - altitude_tol_m``) -> x ``below_surface_factor``
-   (1e55).
+4. below the surface (``min gdalt < altref - altitude_tol_m``, or the engine stopped the
+   run with a ground impact before the touchdown event was armed) -> x
+   ``below_surface_factor`` (1e55).
+
+Constraints are checked on the recorded rows (every ``pinc`` = 2 s and at every event), as
+the seed checked POST's printed output.
 
 Differences from the seed's listing, which had bugs: distances use the true local radii
 (the listing's Mars radius was ``3393940 + 3376780/2``, and it ignored ``cos(lat)`` for
@@ -63,6 +67,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
+from mplcli.engine.result import geodetic_to_cartesian
 from mplcli.errors import MplcliError
 
 Array = NDArray[np.float64]
@@ -85,6 +90,11 @@ SEED_WEIGHTS: dict[str, float] = {
     "track_alt": 0.0, "track_north": 0.0, "track_east": 0.0,
     "glide": 0.0, "altdiff": 0.0, "delta": 0.0,
 }  # fmt: skip
+
+#: Engine stops that mean the lander hit the ground before its touchdown event was armed.
+CRASH_STATUSES = frozenset({"impact", "altmin"})
+#: Engine stops that leave no usable flight.
+FAILED_STATUSES = frozenset({"nan", "steps"})
 
 #: Mars spheroid of the MPL deck (m).
 RE_M = 3393940.0
@@ -179,7 +189,8 @@ def local_offsets_m(
     """North and east offsets (m) of points from the target, in its local tangent plane.
 
     Uses the spheroid's meridional and prime-vertical radii of curvature at the target's
-    geodetic latitude (accurate to ~1e-5 relative over tens of kilometres).
+    geodetic latitude, raised by the target's altitude (accurate to ~1e-5 relative over
+    tens of kilometres).
     """
     lat0 = math.radians(target["latrefgd"])
     e2 = 1.0 - (rp * rp) / (re * re)
@@ -189,14 +200,27 @@ def local_offsets_m(
     dlat = np.radians(np.asarray(gdlat, dtype=float) - target["latrefgd"])
     dlon = np.asarray(long, dtype=float) - target["lonref"]
     dlon = np.radians((dlon + 180.0) % 360.0 - 180.0)
-    north = r_meridian * dlat
-    east = r_normal * math.cos(lat0) * dlon
+    h = float(target.get("altref", 0.0))
+    north = (r_meridian + h) * dlat
+    east = (r_normal + h) * math.cos(lat0) * dlon
     return north, east
 
 
-def _first_index(event: Array, number: float) -> int | None:
-    hits = np.flatnonzero(event == number)
-    return int(hits[0]) if hits.size else None
+def miss_distance_m(
+    gdlat: float,
+    long: float,
+    gdalt: float,
+    target: Mapping[str, float],
+    re: float = RE_M,
+    rp: float = RP_M,
+) -> float:
+    """Straight-line distance (m) from a point to the target, as ``mplcli run`` reports it."""
+    here = geodetic_to_cartesian(np.array(gdlat), np.array(long), np.array(gdalt), re, rp)
+    there = geodetic_to_cartesian(
+        np.array(target["latrefgd"]), np.array(target["lonref"]), np.array(target["altref"]),
+        re, rp,
+    )  # fmt: skip
+    return float(np.linalg.norm(here - there))
 
 
 def _constraint(traj: Mapping[str, Array], cfg: CostConfig) -> str:
@@ -216,7 +240,10 @@ def _constraint(traj: Mapping[str, Array], cfg: CostConfig) -> str:
 
 
 def evaluate(
-    traj: Mapping[str, Array], target: Mapping[str, float], cfg: CostConfig
+    traj: Mapping[str, Array],
+    target: Mapping[str, float],
+    cfg: CostConfig,
+    status: str = "ok",
 ) -> CostBreakdown:
     """The Appendix D cost of one trajectory (see the module docstring).
 
@@ -228,6 +255,10 @@ def evaluate(
         ``lonref``, ``latrefgd`` (deg) and ``altref`` (m).
     cfg
         Weights, limits and penalties.
+    status
+        How the engine's run ended: ``"impact"`` or ``"altmin"`` (the ground was reached
+        before the touchdown event could fire: a crash) count as below the surface;
+        ``"nan"`` or ``"steps"`` (no usable flight) cost ``constraint_cost``.
     """
     w = dict(cfg.weights)
     gdalt = np.asarray(traj["gdalt"], dtype=float)
@@ -239,11 +270,13 @@ def evaluate(
     altref = float(target["altref"])
 
     dalt = gdalt - altref
-    miss = float(math.sqrt(dalt[-1] ** 2 + north[-1] ** 2 + east[-1] ** 2))
+    miss = miss_distance_m(float(traj["gdlat"][-1]), float(traj["long"][-1]), gdalt[-1], target)
     speed = float(math.sqrt(ur[-1] ** 2 + vr[-1] ** 2 + wr[-1] ** 2))
     terms: dict[str, float] = dict.fromkeys(TERMS, 0.0)
 
     constraint = _constraint(traj, cfg)
+    if status in FAILED_STATUSES:
+        constraint = f"flight failed ({status})"
     if constraint:
         return CostBreakdown(
             cfg.constraint_cost, terms, w, miss, speed, constraint, "", False, False, False
@@ -300,7 +333,7 @@ def evaluate(
             cost, lost = cost * cfg.lost_factor, True
     if out_of_propellant:
         cost *= cfg.out_of_propellant_factor
-    below = bool(np.min(gdalt) < altref - cfg.altitude_tol_m)
+    below = status in CRASH_STATUSES or bool(np.min(gdalt) < altref - cfg.altitude_tol_m)
     if below:
         cost *= cfg.below_surface_factor
     return CostBreakdown(cost, terms, w, miss, speed, "", goal, lost, out_of_propellant, below)

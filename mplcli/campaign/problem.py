@@ -1,0 +1,181 @@
+"""One handoff state's optimization: a PSO swarm whose particles fly as one engine batch.
+
+:func:`solve_state` is the unit of work a campaign hands to its workers. It takes a
+picklable :class:`StateTask`, renders the MPL template once for the state, compiles it,
+and runs the PSO with a cost that writes each particle's 25 controls into the compiled
+program's value columns and flies the whole swarm with
+:func:`mplcli.engine.run_kernel`. The best particle is then rendered to deck text, parsed
+and flown again from that text alone, so the reported numbers are exactly what
+``mplcli run`` prints for the written deck.
+
+The PSO's random stream comes only from the task's seed, so a state's result does not
+depend on which worker ran it or in what order.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Mapping
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+from numpy.typing import NDArray
+
+from mplcli.campaign.config import CampaignConfig
+from mplcli.campaign.controls import NAMES, control_space, deck_targets, render_state_text
+from mplcli.campaign.cost import TERMS, CostBreakdown, evaluate
+from mplcli.deck import parse_text
+from mplcli.engine import FlightProgram, compile_deck, fly, run_kernel
+from mplcli.engine import layout as L
+from mplcli.pso import optimize
+
+Array = NDArray[np.float64]
+
+#: Outputs the cost reads from each trajectory.
+COST_COLUMNS: tuple[str, ...] = (
+    "time", "event", "gdalt", "gdlat", "long", "ur", "vr", "wr", "wprop", "thrust", "eta",
+    "bnkang",
+)  # fmt: skip
+_COL = {name: L.OUTPUT_NAMES.index(name) for name in COST_COLUMNS}
+#: Initial-state columns carried into the results table when present.
+STATE_COLUMNS: tuple[str, ...] = (
+    "gdalt", "gdlat", "long", "velr", "azvelr", "gammar", "ur", "vr", "wr",
+)  # fmt: skip
+
+
+@dataclass(frozen=True)
+class StateTask:
+    """Everything one state's run needs (picklable, sent to a worker)."""
+
+    state_id: int
+    source_index: int
+    state: Mapping[str, float]
+    seed_entropy: int
+    config: CampaignConfig
+
+    def seed_sequence(self) -> np.random.SeedSequence:
+        """The state's stream: ``SeedSequence(seed, spawn_key=(state_id,))``."""
+        return np.random.SeedSequence(self.seed_entropy, spawn_key=(self.state_id,))
+
+
+@dataclass(frozen=True)
+class StateOutcome:
+    """What a finished state leaves behind: one results row, its best trajectory and
+    convergence history, and the best deck's text."""
+
+    state_id: int
+    row: dict[str, object]
+    trajectory: pd.DataFrame
+    convergence: pd.DataFrame
+    deck_text: str
+
+
+class SwarmCost:
+    """The PSO cost of one state: fly the rows of ``X`` as a batch, return their costs.
+
+    Remembers the best breakdown seen and, after each call (one epoch), the best cost,
+    miss distance and touchdown speed so far.
+    """
+
+    def __init__(self, program: FlightProgram, config: CampaignConfig) -> None:
+        self.program = program
+        self.config = config
+        self.columns = np.array([program.column_of(k) for k in deck_targets()])
+        self.best: CostBreakdown | None = None
+        self.history: list[tuple[float, float, float, int]] = []
+        self.evaluations = 0
+
+    def breakdowns(self, x: Array) -> list[CostBreakdown]:
+        """Fly the rows of ``x`` (shape ``(n, 25)``) and evaluate each trajectory."""
+        values = np.tile(self.program.values, (x.shape[0], 1))
+        values[:, self.columns] = x
+        batch = run_kernel(self.program, values, record=True)
+        status = batch.status_names
+        out = []
+        for i in range(x.shape[0]):
+            rows = batch.records[batch.offsets[i] : batch.offsets[i + 1]]
+            traj = {name: rows[:, k] for name, k in _COL.items()}
+            out.append(evaluate(traj, self.config.target, self.config.cost, status[i]))
+        return out
+
+    def __call__(self, x: Array) -> Array:
+        found = self.breakdowns(np.asarray(x, dtype=float))
+        self.evaluations += len(found)
+        costs = np.array([b.cost for b in found])
+        i = int(np.argmin(costs))
+        if self.best is None or costs[i] < self.best.cost:
+            self.best = found[i]
+        b = self.best
+        self.history.append((b.cost, b.miss_distance_m, b.touchdown_speed_mps, self.evaluations))
+        return costs
+
+
+def state_program(state: Mapping[str, float], config: CampaignConfig) -> FlightProgram:
+    """The compiled MPL program of one state (controls at the middle of their bounds)."""
+    lower, upper = control_space(config.bounds).arrays()
+    text = render_state_text(state, 0.5 * (lower + upper), config.target)
+    return compile_deck(parse_text(text, "mpl.inp"))
+
+
+def _breakdown_columns(b: CostBreakdown) -> dict[str, object]:
+    row: dict[str, object] = {"cost": b.cost}
+    row.update({f"term_{k}": float(v) for k, v in b.terms.items() if k in TERMS})
+    row.update({"constraint": b.constraint, "goal": b.goal, "lost": b.lost,
+                "out_of_propellant": b.out_of_propellant, "below_surface": b.below_surface,
+                "why": b.why})  # fmt: skip
+    return row
+
+
+def solve_state(task: StateTask) -> StateOutcome:
+    """Optimize one state's 25 controls and fly the best deck (see the module docstring)."""
+    start = time.perf_counter()
+    config = task.config
+    program = state_program(task.state, config)
+    cost = SwarmCost(program, config)
+    result = optimize(cost, config.pso_options(), rng=np.random.default_rng(task.seed_sequence()))
+
+    best = result.best_position
+    title = f"state_{task.state_id:03d}.inp"
+    text = render_state_text(task.state, best, config.target, title=title)
+    flown = fly(compile_deck(parse_text(text, title)))
+    columns = {name: np.asarray(flown.columns[name]) for name in COST_COLUMNS}
+    final = evaluate(columns, config.target, config.cost, flown.status)
+    offsets = flown.target_offset()
+
+    row: dict[str, object] = {"state_id": task.state_id, "source_index": task.source_index}
+    row.update({f"initial_{k}": float(task.state[k]) for k in STATE_COLUMNS if k in task.state})
+    row.update({k: float(v) for k, v in zip(NAMES, best, strict=True)})
+    row.update(_breakdown_columns(final))
+    row.update({
+        "pso_best_cost": result.best_value,
+        "miss_distance_m": offsets["distance"],
+        "horizontal_miss_m": offsets["horizontal"],
+        "altitude_miss_m": offsets["altitude"],
+        "touchdown_ur_mps": float(flown.final["ur"]),
+        "touchdown_vr_mps": float(flown.final["vr"]),
+        "touchdown_wr_mps": float(flown.final["wr"]),
+        "touchdown_speed_mps": flown.touchdown_speed_mps,
+        "propellant_used_n": flown.propellant_used_n,
+        "propellant_left_n": float(flown.final["wprop"]),
+        "flight_time_s": float(flown.final["time"]),
+        "flight_status": flown.status,
+        "epochs": result.epochs,
+        "evaluations": result.evaluations,
+        "stop_reason": result.stop_reason,
+        "seconds": time.perf_counter() - start,
+        "status": "done",
+    })  # fmt: skip
+
+    trajectory = flown.to_pandas()
+    trajectory.insert(0, "state_id", np.int64(task.state_id))
+    hist = np.array(cost.history, dtype=float)
+    convergence = pd.DataFrame({
+        "state_id": np.full(len(hist), task.state_id, dtype=np.int64),
+        "epoch": np.arange(len(hist), dtype=np.int64),
+        "best_cost": hist[:, 0],
+        "best_miss_m": hist[:, 1],
+        "best_speed_mps": hist[:, 2],
+        "evaluations": hist[:, 3].astype(np.int64),
+    })  # fmt: skip
+    return StateOutcome(task.state_id, row, trajectory, convergence, text)

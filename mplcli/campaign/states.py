@@ -1,0 +1,33 @@
+"""Which states a campaign optimizes when the user names none."""
+
+from __future__ import annotations
+
+from importlib import resources
+
+import pandas as pd
+
+from mplcli.pipeline import states as pipeline_states
+
+#: A reduced set the pipeline may bundle beside the full handoff states.
+BUNDLED_REDUCED = "reduced_states.parquet"
+
+
+def default_states() -> tuple[pd.DataFrame, str]:
+    """The bundled reduced set, or the bundled handoff states reduced on the fly.
+
+    Uses the pipeline's ``load_reduced_states`` when it offers one, then a bundled
+    ``mplcli/data/reduced_states.parquet``, and otherwise reduces the bundled handoff
+    states with the seed's convex-hull method (:func:`mplcli.pipeline.reduce.reduce_hull`).
+    """
+    loader = getattr(pipeline_states, "load_reduced_states", None)
+    if callable(loader):
+        df, label = loader()
+        return df, str(label)
+    res = resources.files("mplcli") / "data" / BUNDLED_REDUCED
+    if res.is_file():
+        return pipeline_states.load_states(str(res))[0], f"bundled mplcli/data/{BUNDLED_REDUCED}"
+    from mplcli.pipeline.reduce import reduce_hull
+
+    full, label = pipeline_states.load_states(None)
+    reduced = reduce_hull(full, label)
+    return reduced.states, f"{label}, reduced on the fly ({reduced.summary()})"

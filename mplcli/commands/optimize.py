@@ -1,0 +1,112 @@
+"""``mplcli optimize``: one PSO trajectory optimization per handoff state (a campaign)."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import click
+
+
+@click.command()
+@click.argument("states", required=False, type=click.Path(dir_okay=False, path_type=Path))
+@click.option(
+    "--out",
+    "out_dir",
+    required=True,
+    type=click.Path(file_okay=False, path_type=Path),
+    help="Campaign directory (runs/NAME): results, trajectories, decks, manifest.",
+)
+@click.option("--particles", type=int, help="Particles per swarm (config [pso] particles).")
+@click.option("--epochs", type=int, help="Maximum epochs per state (config [pso] epochs).")
+@click.option(
+    "--seed",
+    type=int,
+    default=0,
+    show_default=True,
+    help="Campaign seed; state i uses SeedSequence(seed, spawn_key=(i,)).",
+)
+@click.option(
+    "--workers",
+    type=int,
+    help="Parallel workers (default: the number of CPUs, at most the states).",
+)
+@click.option(
+    "--executor",
+    type=click.Choice(["local", "dask"]),
+    default="local",
+    show_default=True,
+    help="local: a process pool; dask: a dask.distributed cluster.",
+)
+@click.option(
+    "--scheduler",
+    metavar="ADDRESS",
+    help="Dask scheduler address (tcp://host:8786); default: a LocalCluster.",
+)
+@click.option(
+    "--config",
+    "config_path",
+    type=click.Path(dir_okay=False, path_type=Path),
+    help="TOML file merged over the defaults (mplcli/data/campaign.toml).",
+)
+@click.option("--limit", type=int, help="Optimize only the first N states (a quick look).")
+@click.option(
+    "--force",
+    is_flag=True,
+    help="Start over when --out holds a campaign with another configuration.",
+)
+@click.option("--quiet", is_flag=True, help="No progress bar.")
+def optimize(
+    states: Path | None,
+    out_dir: Path,
+    particles: int | None,
+    epochs: int | None,
+    seed: int,
+    workers: int | None,
+    executor: str,
+    scheduler: str | None,
+    config_path: Path | None,
+    limit: int | None,
+    force: bool,
+    quiet: bool,
+) -> None:
+    """Optimize the 25 MPL controls for every state in STATES (Parquet or CSV).
+
+    Default STATES: the bundled reduced set (the bundled handoff states reduced by the
+    seed's convex-hull method). Each state's swarm flies as one engine batch; states run
+    in parallel. Finished states are written at once, so an interrupted run resumes
+    where it stopped when run again with the same options.
+    """  # fmt: skip
+    from mplcli.campaign.config import load_config
+    from mplcli.campaign.runner import RunSpec, run_campaign
+    from mplcli.campaign.states import default_states
+    from mplcli.errors import MplcliError
+    from mplcli.pipeline.states import load_states
+
+    overrides: dict[str, dict[str, object]] = {"pso": {}}
+    if particles is not None:
+        overrides["pso"]["particles"] = particles
+    if epochs is not None:
+        overrides["pso"]["epochs"] = epochs
+    config = load_config(config_path, overrides)
+    if states is None:
+        table, label = default_states()
+    else:
+        table, label = load_states(states)
+    if limit is not None:
+        if limit < 1:
+            raise MplcliError(f"--limit must be >= 1, got {limit}")
+        table = table.iloc[:limit].reset_index(drop=True)
+        label = f"{label} (first {len(table)})"
+    if scheduler:
+        executor = "dask"
+    n_workers = workers if workers is not None else min(os.cpu_count() or 1, len(table))
+    spec = RunSpec(out_dir, config, seed, n_workers, executor, scheduler, force)
+    result = run_campaign(spec, table, label, progress=not quiet)
+    res = result.results
+    within = int((res["miss_distance_m"] <= 10.0).sum()) if len(res) else 0
+    click.echo(
+        f"{out_dir}: {len(res)}/{result.total} states done ({result.done_now} now, "
+        f"{result.done_before} before) in {result.seconds:.1f} s; {within} within 10 m. "
+        f"See: mplcli report {out_dir}"
+    )
