@@ -24,6 +24,8 @@ COMMANDS: dict[str, str] = {
     "bench": "mplcli.commands.bench:bench",
     "pso": "mplcli.commands.pso:pso",
     "reduce": "mplcli.commands.reduce:reduce",
+    "optimize": "mplcli.commands.optimize:optimize",
+    "report": "mplcli.commands.report:report",
     "dispersions": "mplcli.commands.dispersions:dispersions",
 }
 
