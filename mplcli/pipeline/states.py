@@ -30,7 +30,7 @@ from __future__ import annotations
 import io
 import os
 import tempfile
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from importlib import resources
 from pathlib import Path
 
@@ -174,6 +174,12 @@ def check_output_dir(path: str | os.PathLike[str], what: str) -> None:
         raise MplcliError(f"{path}: cannot write {what}: directory {parent} does not exist")
 
 
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
 def write_bytes_atomic(data: bytes, path: str | os.PathLike[str], what: str = "file") -> None:
     """Write ``data`` to ``path`` through a temporary file and :func:`os.replace`.
 
@@ -185,22 +191,34 @@ def write_bytes_atomic(data: bytes, path: str | os.PathLike[str], what: str = "f
     try:
         with os.fdopen(fd, "wb") as fh:
             fh.write(data)
+        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600; give the file usual modes
         os.replace(tmp, p)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
 
 
-def parquet_bytes(df: pd.DataFrame) -> bytes:
-    """``df`` encoded as a Parquet file (no pandas index column)."""
+def parquet_bytes(df: pd.DataFrame, metadata: Mapping[str, str] | None = None) -> bytes:
+    """``df`` encoded as a Parquet file (no pandas index column), with extra key-value
+    ``metadata`` in its schema."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    table = pa.Table.from_pandas(df, preserve_index=False)
+    if metadata:
+        merged = dict(table.schema.metadata or {})
+        merged.update({k.encode(): v.encode() for k, v in metadata.items()})
+        table = table.replace_schema_metadata(merged)
     buf = io.BytesIO()
-    df.to_parquet(buf, index=False)
+    pq.write_table(table, buf)
     return buf.getvalue()
 
 
-def write_states(df: pd.DataFrame, path: str | os.PathLike[str]) -> None:
+def write_states(
+    df: pd.DataFrame, path: str | os.PathLike[str], metadata: Mapping[str, str] | None = None
+) -> None:
     """Write a states table to a Parquet file atomically (see :func:`write_bytes_atomic`)."""
     p = Path(path)
     if p.suffix.lower() != ".parquet":
         raise MplcliError(f"{p}: output states file must end in .parquet")
-    write_bytes_atomic(parquet_bytes(df), p, "states file")
+    write_bytes_atomic(parquet_bytes(df, metadata), p, "states file")

@@ -1,0 +1,113 @@
+"""The flown Monte Carlo: regeneration of the bundled states, their statistics, the CLI."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pandas as pd
+import pyarrow.parquet as pq
+import pytest
+from click.testing import CliRunner
+
+from mplcli.cli import cli
+from mplcli.engine import fly
+from mplcli.errors import MplcliError
+from mplcli.pipeline import handoff
+from mplcli.pipeline.dispersions import load_config, sample_cases
+from mplcli.pipeline.entry import case_deck
+from mplcli.pipeline.frames import inertial_state, spherical_velocity
+from mplcli.pipeline.reduce import reduce_hull
+from mplcli.pipeline.states import CARTESIAN_COLUMNS, STATE_COLUMNS, load_states
+
+
+@pytest.fixture(scope="module")
+def bundled() -> pd.DataFrame:
+    states, label = load_states(None)
+    assert "bundled" in label
+    return states
+
+
+@pytest.fixture(scope="module")
+def config():
+    return load_config()
+
+
+def test_first_50_bundled_cases_regenerate_exactly(bundled, config):
+    fresh = handoff.run(config.with_run(cases=50), chunk=17)
+    assert fresh.failures.empty
+    pd.testing.assert_frame_equal(fresh.states, bundled.iloc[:50].reset_index(drop=True),
+                                  check_exact=True)  # fmt: skip
+
+
+def test_a_case_rendered_alone_flies_to_its_batch_row(bundled, config):
+    for i in (3, 41):
+        inputs = sample_cases(config, i, i + 1).iloc[0].to_dict()
+        final = fly(case_deck(config, inputs), record=False).final
+        row = bundled[bundled.case == i].iloc[0]
+        for name in ("gdalt", "gdlat", "long", "velr", "gammar", "time", "xi", "vzi"):
+            assert final[name] == pytest.approx(row[name], rel=1e-12, abs=1e-9), name
+
+
+def test_bundled_states_resemble_the_seeds(bundled, config):
+    s = bundled
+    assert len(s) == 2001 and list(s.case) == list(range(2001))
+    assert all(c in s.columns for c in STATE_COLUMNS)
+    assert np.isfinite(s[list(STATE_COLUMNS)].to_numpy()).all()
+    alt_km = s.gdalt / 1000.0
+    assert 9.0 <= alt_km.min() <= 11.0 and 16.0 <= alt_km.max() <= 18.0  # seed: 9.5-17
+    assert 470.0 <= s.velr.mean() <= 510.0  # seed: about 500 m/s
+    assert -22.0 <= s.gammar.mean() <= -20.5  # seed: -21.07
+    assert 102.3 <= s.azvelr.mean() <= 103.3  # seed: 102.80
+    assert abs(s.gdlat.mean() + 15.81) < 0.02 and abs(s["long"].mean() - 93.67) < 0.03
+    major, minor = handoff.ellipse_axes_km(s)
+    assert 15.0 <= major <= 28.0 and 7.0 <= minor <= 13.0  # seed: about 20 km x 10 km
+    assert s.q.to_numpy() == pytest.approx(585.0 * s.trigger_scale.to_numpy(), rel=1e-6)
+
+
+def test_bundled_states_are_consistent_states(bundled):
+    s = bundled
+    velr, az, gam = spherical_velocity(s.ur, s.vr, s.wr)
+    np.testing.assert_allclose(velr, s.velr, rtol=1e-12)
+    np.testing.assert_allclose(az, s.azvelr, atol=1e-9)
+    np.testing.assert_allclose(gam, s.gammar, atol=1e-9)
+    # the reduction's conversion agrees with the engine's inertial state
+    cart = inertial_state(s.gdalt, s.gdlat, s["long"], s.ur, s.vr, s.wr, s.time)
+    for name, values in zip(CARTESIAN_COLUMNS, cart, strict=True):
+        np.testing.assert_allclose(values, s[name], rtol=1e-9, atol=1e-6 if "v" in name else 1e-3)
+
+
+def test_bundled_reduction_keeps_a_seed_like_count(bundled):
+    result = reduce_hull(bundled, "bundled")
+    kept = len(result.states)
+    assert 60 <= kept <= 110  # the seed kept 76 of 2,000
+    assert result.states.hull.iloc[-1] == "mean"
+
+
+def test_cli_same_seed_same_file(tmp_path):
+    outs = [tmp_path / "a.parquet", tmp_path / "b.parquet"]
+    for out, chunk in zip(outs, ("4", "25"), strict=True):
+        result = CliRunner().invoke(cli, ["dispersions", "-n", "12", "--seed", "7", "-o", str(out),
+                                          "--chunk", chunk, "--no-progress"])  # fmt: skip
+        assert result.exit_code == 0, result.output
+        assert "12 handoff states (0 failed)" in result.output
+    a, b = (pd.read_parquet(p) for p in outs)
+    pd.testing.assert_frame_equal(a, b, check_exact=True)
+    meta = json.loads(pq.read_schema(outs[0]).metadata[b"mplcli.dispersions"])
+    assert meta["seed"] == 7 and meta["cases"] == 12
+    states, _ = load_states(outs[0])
+    assert len(states) == 12
+
+
+def test_cli_bad_config_writes_nothing(tmp_path):
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[run]\ncases = 3\n")
+    out = tmp_path / "s.parquet"
+    result = CliRunner().invoke(cli, ["dispersions", "--config", str(bad), "-o", str(out)])
+    assert isinstance(result.exception, MplcliError) and "bad.toml" in str(result.exception)
+    assert not out.exists()
+    result = CliRunner().invoke(cli, ["dispersions", "-o", str(tmp_path / "s.csv")])
+    assert ".parquet" in str(result.exception)
+    result = CliRunner().invoke(cli, ["dispersions", "-n", "0", "-o", str(out)])
+    assert "-n must be at least 1" in str(result.exception)
+    assert list(tmp_path.iterdir()) == [bad]
