@@ -5,6 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from scipy.optimize import linprog
 from scipy.spatial import Delaunay
 
@@ -218,3 +220,17 @@ class _FixedStart(np.random.Generator):
 def test_uniform_rejects_more_states_than_given(states):
     with pytest.raises(MplcliError, match="more than the 400 states"):
         reduce_uniform(states, 401, 0, "s.parquet")
+
+
+@settings(max_examples=25, deadline=None)
+@given(n=st.integers(min_value=8, max_value=40), seed=st.integers(min_value=0, max_value=10**6))
+def test_hull_vertices_are_exactly_the_extreme_points(n, seed):
+    """Property: a state is kept for a space iff it is not a convex combination of the rest."""
+    df = synthetic_states(n, seed)
+    out = reduce_hull(df).states
+    for cols, labels in ((POSITION_COLUMNS, {"position", "both"}),
+                         (VELOCITY_COLUMNS, {"velocity", "both"})):  # fmt: skip
+        kept = set(out.source_index[out.hull.isin(labels)])
+        pts = df[list(cols)].to_numpy()
+        extreme = {i for i in range(n) if not in_hull_lp(np.delete(pts, i, axis=0), pts[i])}
+        assert kept == extreme

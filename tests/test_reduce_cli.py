@@ -91,3 +91,14 @@ def test_missing_default_states_gives_a_clear_error(monkeypatch, tmp_path):
     result = invoke(["reduce", "-o", str(tmp_path / "r.parquet")])
     assert "no states file given" in str(result.exception)
     assert "no_such_states.parquet" in str(result.exception)
+
+
+def test_load_reduced_states_is_the_bundled_set_reduced():
+    reduced, label = states_module.load_reduced_states()
+    full, _ = states_module.load_states(None)
+    assert "convex-hull reduced" in label and reduced.hull.iloc[-1] == "mean"
+    kept = reduced[reduced.hull != "mean"]
+    pd.testing.assert_series_equal(
+        kept.gdalt.reset_index(drop=True),
+        full.gdalt.iloc[kept.source_index].reset_index(drop=True),
+    )
