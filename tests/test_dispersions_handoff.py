@@ -111,3 +111,15 @@ def test_cli_bad_config_writes_nothing(tmp_path):
     result = CliRunner().invoke(cli, ["dispersions", "-n", "0", "-o", str(out)])
     assert "-n must be at least 1" in str(result.exception)
     assert list(tmp_path.iterdir()) == [bad]
+
+
+def test_a_mach_trigger_deploys_at_the_sensed_mach():
+    from mplcli.pipeline.dispersions import default_config_text, parse_config
+
+    text = default_config_text().replace('variable = "q"', 'variable = "mach"', 1)
+    config = parse_config(text.replace("value = 585.0", "value = 1.77", 1), "mach.toml")
+    result = handoff.run(config.with_run(cases=6))
+    s = result.states
+    assert result.failures.empty and len(s) == 6
+    np.testing.assert_allclose(s.mach, 1.77 * s.trigger_scale, rtol=1e-6)
+    assert (s.velr < 470.0).all() and (s.gammar < -22.0).all()  # slower and steeper than q

@@ -43,7 +43,7 @@ BATCH_KEYS: Mapping[str, str] = {
     "trigger_value": "value@20",
 }
 #: Handoff outputs written besides :data:`STATE_COLUMNS`.
-EXTRA_OUTPUTS = ("mach", "q", "rho", "downrange", "crossrange")
+EXTRA_OUTPUTS = ("mach", "q", "rho")
 #: Entry-interface columns written for each case.
 ENTRY_COLUMNS = ("gdlat", "long", "velr", "azvelr", "gammar")
 HANDOFF_EVENT = 20.0
