@@ -123,3 +123,28 @@ def test_a_mach_trigger_deploys_at_the_sensed_mach():
     assert result.failures.empty and len(s) == 6
     np.testing.assert_allclose(s.mach, 1.77 * s.trigger_scale, rtol=1e-6)
     assert (s.velr < 470.0).all() and (s.gammar < -22.0).all()  # slower and steeper than q
+
+
+def test_the_nominal_entry_reaches_the_calibrated_handoff(config):
+    final = fly(handoff.nominal_program(config), record=False).final
+    h = config.handoff_nominal
+    assert final["gdlat"] == pytest.approx(h.gdlat_deg, abs=1e-4)
+    assert final["long"] == pytest.approx(h.long_deg, abs=1e-4)
+    assert final["azvelr"] == pytest.approx(h.azvelr_deg, abs=1e-3)
+    assert final["gammar"] == pytest.approx(h.gammar_deg, abs=1e-3)
+    assert final["gdalt"] == pytest.approx(h.gdalt_m, abs=2.0)
+
+
+def test_calibration_recovers_the_entry_from_a_perturbed_guess(config):
+    from dataclasses import replace
+
+    from mplcli.pipeline.calibrate import solve_entry
+
+    e = config.entry
+    guess = replace(config, entry=replace(e, gdlat_deg=e.gdlat_deg + 0.3,
+                                          gammar_deg=e.gammar_deg - 0.2))  # fmt: skip
+    solved, residual = solve_entry(guess)
+    assert residual <= 1.0
+    assert solved.entry.gdlat_deg == pytest.approx(e.gdlat_deg, abs=2e-4)
+    assert solved.entry.gammar_deg == pytest.approx(e.gammar_deg, abs=2e-4)
+    assert solved.vehicle.lift_to_drag == pytest.approx(config.vehicle.lift_to_drag, abs=1e-5)
