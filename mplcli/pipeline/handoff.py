@@ -19,11 +19,11 @@ import numpy as np
 import pandas as pd
 
 from mplcli import __version__
-from mplcli.engine import FlightProgram, compile_deck, run_kernel, values_matrix
+from mplcli.engine import FlightProgram, compile_deck, layout, run_kernel, values_matrix
 from mplcli.engine.api import Params
 from mplcli.errors import MplcliError
 from mplcli.pipeline.dispersions import DISPERSION_NAMES, DispersionConfig, sample_cases
-from mplcli.pipeline.entry import case_deck, case_params
+from mplcli.pipeline.entry import MEAN_RADIUS_M, case_deck, case_params
 from mplcli.pipeline.states import STATE_COLUMNS
 
 #: Case parameter (of :func:`mplcli.pipeline.entry.case_params`) -> the deck input it sets.
@@ -103,8 +103,6 @@ def ellipse_axes_km(states: pd.DataFrame) -> tuple[float, float]:
     Positions are projected onto a local plane (east, north) at their mean with the mean
     radius of the spheroid; the axes are the eigenvectors of their covariance.
     """
-    from mplcli.pipeline.entry import MEAN_RADIUS_M
-
     lat = np.radians(states["gdlat"].to_numpy())
     lon = np.radians(states["long"].to_numpy())
     north = (lat - lat.mean()) * MEAN_RADIUS_M
@@ -118,13 +116,14 @@ def ellipse_axes_km(states: pd.DataFrame) -> tuple[float, float]:
     return float(extent[1] / 1000.0), float(extent[0] / 1000.0)
 
 
-def _rows(config: DispersionConfig, program: FlightProgram, inputs: pd.DataFrame) -> tuple:
+def _rows(
+    config: DispersionConfig, program: FlightProgram, inputs: pd.DataFrame
+) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """Fly the cases in ``inputs``: (rows of the successful ones, failures with reasons)."""
     values = case_values(config, program, inputs)
     batch = run_kernel(program, values, record=False)
     events = [e.number for e in program.events]
     fired = batch.event_state[:, events.index(HANDOFF_EVENT)]
-    from mplcli.engine import layout
-
     ok = batch.ok & (fired == layout.EV_FIRED)
     out = pd.DataFrame({"case": inputs["case"].to_numpy()})
     for name in (*STATE_COLUMNS, *EXTRA_OUTPUTS):
