@@ -16,7 +16,7 @@ from mplcli.campaign.controls import (
     template_params,
 )
 from mplcli.campaign.cost import CostConfig, evaluate, local_offsets_m
-from mplcli.deck import load_deck, parse_text
+from mplcli.deck import Deck, load_deck, parse_text
 from mplcli.deck.render import render_text
 from mplcli.errors import MplcliError
 
@@ -24,13 +24,6 @@ TARGET = {"lonref": 93.8023, "latrefgd": -15.8384, "altref": 2500.0}
 STATE = {
     "gdalt": 13247.23925, "azvelr": 102.79617, "gammar": -21.07023,
     "gdlat": -15.812887, "long": 93.666346, "velr": 501.01721,
-}  # fmt: skip
-# the controls written in decks/mpl_firewire.dat, mpl_bank.dat and mpl_thrust.dat
-DECK_CONTROLS = {
-    "t1": 20.0, "t2": 5.0, "t3": 30.0, "t4": 30.0, "t5": 0.5, "t6": 10.0, "t7": 10.0,
-    "b1": 20.0, "b2": -10.0, "b3": 0.0, "b4": 0.0, "b5": 0.0, "b6": 0.0,
-    "br1": 0.0, "br2": 0.0, "br3": 0.0, "aoa1": 0.0, "aoa2": 0.0, "aoa3": 0.0,
-    "ss1": 0.0, "ss2": 0.0, "ss3": 0.0, "thr1": 0.8, "thr2": 0.8, "thr3": 0.8,
 }  # fmt: skip
 DEG_N = 3376780.0 * math.pi / 180  # rough metres per degree, to place hand-built points
 
@@ -173,7 +166,7 @@ def test_constraints_cost_1e99(kwargs: dict[str, float], reason: str) -> None:
 
 def test_thrust_phase_bank_limit() -> None:
     traj = flight()
-    traj["bnkang"][4] = 95.0
+    traj["bnkang"][4] = 185.0
     assert "thrust-phase" in evaluate(traj, TARGET, CFG).constraint
 
 
@@ -203,10 +196,23 @@ def test_local_offsets_match_spheroid_chords() -> None:
     assert math.hypot(north[0], east[0]) == pytest.approx(chord, rel=1e-5)
 
 
+def _deck_controls(deck: Deck) -> dict[str, float]:
+    """The 25 controls as the hand-written deck sets them (read where the table says)."""
+    out = {}
+    for c in CONTROLS:
+        ev = deck.event(c.event)
+        value = ev.value if c.variable == "value" else ev.inputs[c.deck_name][c.deck_index]
+        out[c.name] = float(value)  # type: ignore[arg-type]
+    return out
+
+
 def test_template_renders_the_hand_written_mpl_deck(decks_dir) -> None:  # type: ignore[no-untyped-def]
-    text = render_text("mpl", template_params(STATE, DECK_CONTROLS))
-    rendered = parse_text(text, "rendered.inp")
-    assert rendered.same_content(load_deck(decks_dir / "mpl.inp"))
+    # decks/mpl.inp with its includes mpl_init.dat, mpl_firewire.dat, mpl_bank.dat and
+    # mpl_thrust.dat: the template with the same state and controls gives the same deck
+    hand = load_deck(decks_dir / "mpl.inp")
+    state = {k: float(hand.events[0].inputs[k]) for k in STATE}  # type: ignore[arg-type]
+    text = render_text("mpl", template_params(state, _deck_controls(hand)))
+    assert parse_text(text, "rendered.inp").same_content(hand)
 
 
 def test_every_control_lands_where_the_table_says() -> None:
@@ -230,3 +236,14 @@ def test_control_table_order_and_bounds() -> None:
         control_space({"t9": [0, 1]})
     with pytest.raises(MplcliError, match="lower < upper"):
         control_space({"t1": [5, 5]})
+
+
+def test_engine_stops_count_as_crash_or_failure() -> None:
+    # the engine stops a run at the surface when the touchdown event was not armed yet
+    crash = evaluate(flight(end_north_m=20.0), TARGET, CFG, status="impact")
+    assert crash.below_surface and crash.cost == pytest.approx(
+        (400 * 10 + 20 * 1000 + ENGINE_N) * 1e55, rel=1e-9
+    )
+    assert evaluate(flight(), TARGET, CFG, status="impact").goal == ""
+    failed = evaluate(flight(), TARGET, CFG, status="nan")
+    assert failed.cost == 1e99 and "nan" in failed.constraint

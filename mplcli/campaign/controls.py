@@ -80,9 +80,11 @@ _PARAFOIL_BANK = (
 )
 _BANK_RATE = (
     "bank changes between segments are steps at the events; the rate only shapes a gradual "
-    "roll within a segment. 2 deg/s takes the bank from 0 to the 60 deg limit in 30 s, a "
-    "typical segment, and any faster ramp leaves the limit within the segment (the cost "
-    "rejects that as a constraint violation)"
+    "roll within a segment. 1 deg/s sweeps the whole +-60 deg range in a 120 s segment "
+    "(the glide lasts 120-300 s); a faster ramp leaves the 60 deg limit within a typical "
+    "segment, which the cost rejects as a constraint violation. The MPL deck leaves "
+    "bnkpc(2) set in the thrust events, so br3 keeps turning the thrust tilt after the "
+    "jettison"
 )
 _THRUST_TILT = (
     "the MPL deck mounts the engine along +z_b (pi1t = -90), so aoa = -90 deg is pure "
@@ -92,8 +94,8 @@ _THRUST_TILT = (
 )
 _THRUST_BANK = (
     "in the thrust phase the bank only turns the thrust tilt about the velocity; +-90 deg "
-    "with aoa tilts of either sign covers every tilt direction (a lander has no roll limit; "
-    "the constraint check uses these bounds)"
+    "with aoa tilts of either sign covers every tilt direction (a lander has no roll "
+    "limit, so the cost's thrust-phase limit is +-180 deg, i.e. no wrap-around)"
 )
 _THROTTLE = (
     "etapc is the fraction of the 2800 N vacuum thrust (thrust = eta 2800 N - 0.2 m^2 x "
@@ -102,15 +104,17 @@ _THROTTLE = (
 )
 
 CONTROLS: tuple[Control, ...] = (
-    Control("t1", "s", 10.0, 120.0, 25, "value", "firewire: time after full chute inflation "
+    Control("t1", "s", 10.0, 60.0, 25, "value", "firewire: time after full chute inflation "
             "(event 22) when the chute becomes a parafoil (event 25)",
-            "the 13 m chute inflates in ~3 s at Mach ~1.5-2; a parafoil is a subsonic glider, "
-            "and the ballistic chute needs ~10 s to brake the lander to subsonic speed "
-            "(ballistic coefficient 9.6 kg/m^2); on the ballistic chute the lander sinks at "
-            "~80 m/s, so after ~120 s it is near the 3500 m jettison altitude with nothing "
-            "left to glide"),  # fmt: skip
-    Control("t2", "s", 0.0, 60.0, 30, "value", "first steering event, after the firewire",
-            _GLIDE + "; the first turn must come early (within the first fifth)"),
+            "the 13 m chute inflates in ~2 s at Mach ~2; a parafoil is a subsonic glider, and "
+            "the ballistic chute needs ~10 s to brake the lander below Mach 0.6 (ballistic "
+            "coefficient 9.6 kg/m^2); afterwards it sinks at 60-80 m/s straight down, so from "
+            "the lowest handoffs (~9.5 km) it reaches the 3500 m jettison altitude ~70 s after "
+            "inflation: a later firewire leaves nothing to glide (and altitude is lost as "
+            "well by banking on the parafoil, with control)"),  # fmt: skip
+    Control("t2", "s", 0.0, 40.0, 30, "value", "first steering event, after the firewire",
+            _GLIDE + "; the first turn must come early (within the first third of the "
+            "shortest glide), or the glide ends before any steering"),
     Control("t3", "s", 0.0, 150.0, 35, "value", "second steering event, after the first",
             _GLIDE + " (skipped if the jettison comes first)"),
     Control("t4", "s", 0.0, 150.0, 40, "value", "third steering event, after the second",
@@ -135,11 +139,11 @@ CONTROLS: tuple[Control, ...] = (
     Control("b4", "deg", -90.0, 90.0, 255, "bnkpc(1)", "bank of thrust event 1", _THRUST_BANK),
     Control("b5", "deg", -90.0, 90.0, 260, "bnkpc(1)", "bank of thrust event 2", _THRUST_BANK),
     Control("b6", "deg", -90.0, 90.0, 265, "bnkpc(1)", "bank of thrust event 3", _THRUST_BANK),
-    Control("br1", "deg/s", -2.0, 2.0, 30, "bnkpc(2)", "bank rate of steering event 1",
+    Control("br1", "deg/s", -1.0, 1.0, 30, "bnkpc(2)", "bank rate of steering event 1",
             _BANK_RATE),
-    Control("br2", "deg/s", -2.0, 2.0, 35, "bnkpc(2)", "bank rate of steering event 2",
+    Control("br2", "deg/s", -1.0, 1.0, 35, "bnkpc(2)", "bank rate of steering event 2",
             _BANK_RATE),
-    Control("br3", "deg/s", -2.0, 2.0, 40, "bnkpc(2)", "bank rate of steering event 3",
+    Control("br3", "deg/s", -1.0, 1.0, 40, "bnkpc(2)", "bank rate of steering event 3",
             _BANK_RATE),
     Control("aoa1", "deg", -135.0, -45.0, 255, "alppc(1)", "angle of attack, thrust event 1",
             _THRUST_TILT),

@@ -39,7 +39,8 @@ Then, in the seed's order:
 1. constraint check (before anything else): a parafoil-phase bank beyond
    ``parafoil_bank_limit_deg``, a thrust-phase bank beyond ``thrust_bank_limit_deg``, or a
    throttle outside ``[eta_min, eta_max]`` -> cost ``constraint_cost`` (1e99);
-2. goal shortcuts: ``dist <= goal_m`` and ``speed <= goal_mps`` -> 0;
+2. goal shortcuts (only for a landing with propellant left and above the surface, as the
+   seed required ``wprop >= 0``): ``dist <= goal_m`` and ``speed <= goal_mps`` -> 0;
    ``dist <= near_m`` and ``speed <= near_mps`` -> cost / ``near_divisor``; otherwise a
    run ending more than ``lost_min_m`` away and farther than it started -> x ``lost_factor``;
 3. out of propellant (it reached zero) -> x ``out_of_propellant_factor`` (1e15);
@@ -111,7 +112,7 @@ class CostConfig:
     dist_weight_near: float = 250.0
     speed_weight_near: float = 1000.0
     parafoil_bank_limit_deg: float = 60.0
-    thrust_bank_limit_deg: float = 90.0
+    thrust_bank_limit_deg: float = 180.0
     eta_min: float = 0.0
     eta_max: float = 1.0
     constraint_cost: float = 1e99
@@ -322,10 +323,12 @@ def evaluate(
     cost = float(sum(terms[k] * w[k] for k in TERMS))
 
     out_of_propellant = bool(np.min(wprop) <= cfg.propellant_tol_n)
+    below = status in CRASH_STATUSES or bool(np.min(gdalt) < altref - cfg.altitude_tol_m)
+    landed = not (out_of_propellant or below)
     goal, lost = "", False
-    if dist <= cfg.goal_m and speed <= cfg.goal_mps and not out_of_propellant:
+    if dist <= cfg.goal_m and speed <= cfg.goal_mps and landed:
         cost, goal = 0.0, "met"
-    elif dist <= cfg.near_m and speed <= cfg.near_mps and not out_of_propellant:
+    elif dist <= cfg.near_m and speed <= cfg.near_mps and landed:
         cost, goal = cost / cfg.near_divisor, "near"
     elif dist > cfg.lost_min_m:
         start = math.sqrt(dalt[0] ** 2 + north[0] ** 2 + east[0] ** 2)
@@ -333,7 +336,6 @@ def evaluate(
             cost, lost = cost * cfg.lost_factor, True
     if out_of_propellant:
         cost *= cfg.out_of_propellant_factor
-    below = status in CRASH_STATUSES or bool(np.min(gdalt) < altref - cfg.altitude_tol_m)
     if below:
         cost *= cfg.below_surface_factor
     return CostBreakdown(cost, terms, w, miss, speed, "", goal, lost, out_of_propellant, below)

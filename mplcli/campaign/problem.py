@@ -24,7 +24,7 @@ from numpy.typing import NDArray
 
 from mplcli.campaign.config import CampaignConfig
 from mplcli.campaign.controls import NAMES, control_space, deck_targets, render_state_text
-from mplcli.campaign.cost import TERMS, CostBreakdown, evaluate
+from mplcli.campaign.cost import TERMS, CostBreakdown, evaluate, local_offsets_m
 from mplcli.deck import parse_text
 from mplcli.engine import FlightProgram, compile_deck, fly, run_kernel
 from mplcli.engine import layout as L
@@ -142,6 +142,9 @@ def solve_state(task: StateTask) -> StateOutcome:
     columns = {name: np.asarray(flown.columns[name]) for name in COST_COLUMNS}
     final = evaluate(columns, config.target, config.cost, flown.status)
     offsets = flown.target_offset()
+    north, east = local_offsets_m(
+        np.array([flown.final["gdlat"]]), np.array([flown.final["long"]]), config.target
+    )
 
     row: dict[str, object] = {"state_id": task.state_id, "source_index": task.source_index}
     row.update({f"initial_{k}": float(task.state[k]) for k in STATE_COLUMNS if k in task.state})
@@ -152,6 +155,10 @@ def solve_state(task: StateTask) -> StateOutcome:
         "miss_distance_m": offsets["distance"],
         "horizontal_miss_m": offsets["horizontal"],
         "altitude_miss_m": offsets["altitude"],
+        "landed_gdlat": float(flown.final["gdlat"]),
+        "landed_long": float(flown.final["long"]),
+        "landed_north_m": float(north[0]),
+        "landed_east_m": float(east[0]),
         "touchdown_ur_mps": float(flown.final["ur"]),
         "touchdown_vr_mps": float(flown.final["vr"]),
         "touchdown_wr_mps": float(flown.final["wr"]),

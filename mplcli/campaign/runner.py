@@ -21,7 +21,8 @@ starts the campaign over).
 
 Executors: ``local`` runs states on a :class:`~concurrent.futures.ProcessPoolExecutor`
 (``workers = 1``: in this process); ``dask`` on a ``dask.distributed`` cluster (a
-``LocalCluster`` of ``workers`` processes, or the scheduler at ``scheduler``). Only the
+``LocalCluster`` of ``workers`` processes, or threads with ``dask_processes=False``, or
+the scheduler at ``scheduler``). Only the
 client writes files. Results do not depend on the executor or the number of workers.
 """
 
@@ -74,6 +75,7 @@ class RunSpec:
     executor: str = "local"
     scheduler: str | None = None
     force: bool = False
+    dask_processes: bool = True
 
     def __post_init__(self) -> None:
         if self.executor not in EXECUTORS:
@@ -247,7 +249,7 @@ def _outcomes_local(
 
 
 def _outcomes_dask(
-    tasks: Sequence[StateTask], workers: int, scheduler: str | None
+    tasks: Sequence[StateTask], workers: int, scheduler: str | None, processes: bool
 ) -> Generator[StateOutcome, None, None]:
     if not tasks:
         return
@@ -261,7 +263,6 @@ def _outcomes_dask(
     if scheduler:
         client = Client(scheduler)
     else:
-        processes = os.environ.get("MPLCLI_DASK_PROCESSES", "1") != "0"
         cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=processes,
                                dashboard_address=None)  # fmt: skip
         client = Client(cluster)
@@ -280,7 +281,7 @@ def _outcomes_dask(
 def outcomes(tasks: Sequence[StateTask], spec: RunSpec) -> Generator[StateOutcome, None, None]:
     """Solve ``tasks`` on the spec's executor, yielding each state as it finishes."""
     if spec.executor == "dask":
-        return _outcomes_dask(tasks, spec.workers, spec.scheduler)
+        return _outcomes_dask(tasks, spec.workers, spec.scheduler, spec.dask_processes)
     return _outcomes_local(tasks, max(1, min(spec.workers, len(tasks))))
 
 

@@ -1,0 +1,219 @@
+"""What ``mplcli report`` says about a campaign: Table 3, touchdown and propellant statistics,
+the worst states and why, each with a reachability check.
+
+Reachability: a state whose target lies farther from its handoff point than the lander can
+travel cannot reach it whatever the controls. The farthest the lander can get is bounded
+by a straight glide: banking tilts the parafoil's lift (L/D = 1) off the vertical, so a
+turn both shortens the horizontal distance flown per metre of altitude lost (by cos bank)
+and sinks faster; the earliest firewire (the lower bound of ``t1``) gives the most glide
+altitude. :func:`straight_glide_reach` flies that straight glide (firewire at the earliest
+time, every bank and bank rate zero) to the jettison and measures how far from the handoff
+point it got. The powered descent that follows starts at ~1000 m with the parafoil's
+~45 m/s of horizontal speed and must brake to zero, which adds at most ~1 km (generously:
+braking from 45 m/s at 1 m/s^2 covers 1 km). A state with ``target distance > reach +
+1 km`` is out of reach.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from mplcli.errors import MplcliError
+
+#: The seed's Table 3 (76 states): share of trajectories meeting each criterion, percent.
+SEED_TABLE3: dict[str, float] = {"<= 10 m": 86.8, "<= 100 m": 89.5, "<= 1 km": 93.4, "> 1 km": 6.6}
+#: Mars weight-to-mass factor of the deck (N per kg).
+GO = 3.718
+#: Horizontal distance the powered descent can add beyond the glide (m), see above.
+POWERED_REACH_M = 1000.0
+
+
+def load_run(run_dir: str | Path) -> dict[str, Any]:
+    """The collated files of a campaign directory (``results`` may be empty)."""
+    run = Path(run_dir)
+    if not (run / "manifest.json").is_file():
+        raise MplcliError(f"{run}: not a campaign directory (no manifest.json)")
+    import json
+
+    out: dict[str, Any] = {"manifest": json.loads((run / "manifest.json").read_text())}
+    for key, name in (
+        ("results", "results.parquet"),
+        ("trajectories", "trajectories.parquet"),
+        ("convergence", "convergence.parquet"),
+    ):
+        path = run / name
+        out[key] = pd.read_parquet(path) if path.is_file() else pd.DataFrame()
+    if out["results"].empty:
+        raise MplcliError(f"{run}: no finished states yet (results.parquet is empty or missing)")
+    return out
+
+
+def table3(results: pd.DataFrame) -> pd.DataFrame:
+    """Counts and shares of states by miss distance, beside the seed's Table 3 row."""
+    miss = results["miss_distance_m"].to_numpy(float)
+    n = miss.size
+    counts = {
+        "<= 10 m": int(np.sum(miss <= 10.0)),
+        "<= 100 m": int(np.sum(miss <= 100.0)),
+        "<= 1 km": int(np.sum(miss <= 1000.0)),
+        "> 1 km": int(np.sum(miss > 1000.0)),
+    }
+    return pd.DataFrame(
+        {
+            "criterion": list(counts),
+            "count": list(counts.values()),
+            "share_pct": [100.0 * c / n for c in counts.values()],
+            "seed_share_pct": [SEED_TABLE3[k] for k in counts],
+        }
+    )
+
+
+def _stats(values: np.ndarray) -> dict[str, float]:
+    return {
+        "mean": float(np.mean(values)),
+        "median": float(np.median(values)),
+        "p90": float(np.percentile(values, 90)),
+        "min": float(np.min(values)),
+        "max": float(np.max(values)),
+    }
+
+
+def summarize(results: pd.DataFrame, manifest: Mapping[str, Any], worst: int = 5) -> dict[str, Any]:
+    """Everything the report prints, as JSON-able data."""
+    miss = results["miss_distance_m"].to_numpy(float)
+    speed = results["touchdown_speed_mps"].to_numpy(float)
+    goal = (miss <= 10.0) & (speed <= 1.0)
+    prop = results["propellant_used_n"].to_numpy(float)
+    order = np.argsort(-miss, kind="stable")[:worst]
+    worst_rows = []
+    for i in order:
+        r = results.iloc[int(i)]
+        worst_rows.append(
+            {
+                "state_id": int(r["state_id"]),
+                "source_index": int(r["source_index"]),
+                "miss_distance_m": float(r["miss_distance_m"]),
+                "touchdown_speed_mps": float(r["touchdown_speed_mps"]),
+                "flight_status": str(r["flight_status"]),
+                "stop_reason": str(r["stop_reason"]),
+                "why": str(r["why"]) or _why_not(r),
+            }
+        )
+    return {
+        "run": {
+            "states": int(len(results)),
+            "expected": int(manifest["states"]["count"]),
+            "status": manifest.get("status"),
+            "seed": manifest.get("seed"),
+            "particles": manifest["config"]["pso"]["particles"],
+            "epochs": manifest["config"]["pso"]["epochs"],
+            "wall_seconds_last_run": manifest.get("wall_seconds_last_run"),
+            "state_seconds_total": float(results["seconds"].sum()),
+            "evaluations_total": int(results["evaluations"].sum()),
+        },
+        "table3": table3(results).to_dict("records"),
+        "goal": {
+            "criterion": "miss <= 10 m and touchdown speed <= 1 m/s",
+            "count": int(goal.sum()),
+            "share_pct": 100.0 * float(goal.mean()),
+        },
+        "touchdown_speed_mps": _stats(speed),
+        "propellant_used_n": _stats(prop),
+        "propellant_used_kg": _stats(prop / GO),
+        "worst": worst_rows,
+    }
+
+
+def _why_not(row: pd.Series) -> str:
+    if row["miss_distance_m"] <= 10.0 and row["touchdown_speed_mps"] <= 1.0:
+        return "on target"
+    return f"no penalty: the search ended ({row['stop_reason']}) before reaching the goal"
+
+
+def straight_glide_reach(state: Mapping[str, float], config: Any) -> dict[str, float]:
+    """How far a straight glide with the earliest firewire gets (see the module docstring).
+
+    Returns ``target_distance_m`` (handoff point to target, horizontal), ``reach_m``
+    (handoff point to the straight glide's jettison point) and ``margin_m`` =
+    reach + powered reach - target distance (negative: out of reach).
+    """
+    from mplcli.campaign.controls import NAMES, control_space, render_state_text
+    from mplcli.campaign.cost import local_offsets_m
+    from mplcli.deck import parse_text
+    from mplcli.engine import compile_deck, fly
+
+    lower, upper = control_space(config.bounds).arrays()
+    x = 0.5 * (lower + upper)
+    idx = {n: i for i, n in enumerate(NAMES)}
+    x[idx["t1"]] = lower[idx["t1"]]
+    for name in ("b1", "b2", "b3", "br1", "br2", "br3"):
+        x[idx[name]] = 0.0
+    flown = fly(compile_deck(parse_text(render_state_text(state, x, config.target), "reach.inp")))
+    jett = flown.state_at(250.0)
+    north, east = local_offsets_m(
+        np.array([state["gdlat"]]), np.array([state["long"]]), config.target
+    )
+    target_distance = math.hypot(float(north[0]), float(east[0]))
+    if jett is None:
+        return {
+            "target_distance_m": target_distance,
+            "reach_m": 0.0,
+            "margin_m": POWERED_REACH_M - target_distance,
+        }
+    jn, je = local_offsets_m(np.array([jett["gdlat"]]), np.array([jett["long"]]), config.target)
+    reach = math.hypot(float(jn[0] - north[0]), float(je[0] - east[0]))
+    return {
+        "target_distance_m": target_distance,
+        "reach_m": reach,
+        "margin_m": reach + POWERED_REACH_M - target_distance,
+    }
+
+
+def format_report(summary: Mapping[str, Any]) -> str:
+    """The report as text."""
+    run = summary["run"]
+    lines = [
+        f"campaign: {run['states']}/{run['expected']} states ({run['status']}), seed "
+        f"{run['seed']}, {run['particles']} particles x up to {run['epochs']} epochs, "
+        f"{run['evaluations_total']} trajectories flown",
+        "",
+        "Table 3: distance to target   this run         seed (76 states)",
+    ]
+    for row in summary["table3"]:
+        lines.append(
+            f"  {row['criterion']:<28}{row['share_pct']:6.1f} % ({row['count']:3d})"
+            f"    {row['seed_share_pct']:5.1f} %"
+        )
+    g = summary["goal"]
+    lines += [
+        f"  goal: {g['criterion']}: {g['share_pct']:.1f} % ({g['count']})",
+        "",
+    ]
+    for key, unit in (("touchdown_speed_mps", "m/s"), ("propellant_used_kg", "kg")):
+        s = summary[key]
+        lines.append(
+            f"{key.replace('_', ' ')}: mean {s['mean']:.3g} {unit}, median "
+            f"{s['median']:.3g}, p90 {s['p90']:.3g}, max {s['max']:.3g}"
+        )
+    lines += ["", "worst states:"]
+    for w in summary["worst"]:
+        reach = w.get("reach")
+        extra = ""
+        if reach is not None:
+            verdict = "out of reach" if reach["margin_m"] < 0 else "within reach"
+            extra = (
+                f"; target {reach['target_distance_m'] / 1000:.2f} km away, straight-glide "
+                f"reach {reach['reach_m'] / 1000:.2f} km (+1 km powered): {verdict}"
+            )
+        lines.append(
+            f"  state {w['state_id']:3d} (source {w['source_index']}): miss "
+            f"{w['miss_distance_m']:.3g} m at {w['touchdown_speed_mps']:.3g} m/s, "
+            f"{w['flight_status']}, {w['why']}{extra}"
+        )
+    return "\n".join(lines)

@@ -1,0 +1,171 @@
+"""A 2-state campaign with a tiny budget: end to end, interrupted and resumed, executors."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+from click.testing import CliRunner
+
+from mplcli.campaign.config import load_config
+from mplcli.campaign.runner import RunSpec, run_campaign
+from mplcli.cli import cli
+from mplcli.deck import load_deck
+from mplcli.engine import fly
+from mplcli.errors import MplcliError
+from mplcli.pipeline.frames import velocity_components
+
+NOMINAL = {
+    "gdalt": 13247.23925, "azvelr": 102.79617, "gammar": -21.07023,
+    "gdlat": -15.812887, "long": 93.666346, "velr": 501.01721,
+}  # fmt: skip
+TINY = {"pso": {"particles": 6, "epochs": 3}}
+VOLATILE = ["seconds"]  # wall time: the only column that differs between runs
+
+
+def _states() -> pd.DataFrame:
+    rows = []
+    for dalt, dlat, dlon in ((0.0, 0.0, 0.0), (-1500.0, -0.03, 0.05)):
+        s = dict(NOMINAL, gdalt=NOMINAL["gdalt"] + dalt, gdlat=NOMINAL["gdlat"] + dlat,
+                 long=NOMINAL["long"] + dlon)  # fmt: skip
+        u, v, w = velocity_components(s["velr"], s["azvelr"], s["gammar"])
+        s.update(ur=float(u), vr=float(v), wr=float(w))
+        rows.append(s)
+    df = pd.DataFrame(rows)
+    df["source_index"] = np.array([17, 401], dtype=np.int64)
+    return df
+
+
+@pytest.fixture(scope="module")
+def states_file(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    path = tmp_path_factory.mktemp("states") / "two.parquet"
+    _states().to_parquet(path, index=False)
+    return path
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """An uninterrupted run in this process."""
+    out = tmp_path_factory.mktemp("ref") / "run"
+    spec = RunSpec(out, load_config(overrides=TINY), seed=11)
+    result = run_campaign(spec, _states(), "two states", progress=False)
+    assert result.done_now == 2 and len(result.results) == 2
+    return out
+
+
+def _frames(run: Path) -> dict[str, pd.DataFrame]:
+    return {name: pd.read_parquet(run / f"{name}.parquet")
+            for name in ("results", "trajectories", "convergence")}  # fmt: skip
+
+
+def _assert_same_run(a: Path, b: Path) -> None:
+    fa, fb = _frames(a), _frames(b)
+    pd.testing.assert_frame_equal(
+        fa["results"].drop(columns=VOLATILE), fb["results"].drop(columns=VOLATILE)
+    )
+    pd.testing.assert_frame_equal(fa["trajectories"], fb["trajectories"])
+    pd.testing.assert_frame_equal(fa["convergence"], fb["convergence"])
+    for deck in sorted((a / "decks").glob("*.inp")):
+        assert deck.read_text() == (b / "decks" / deck.name).read_text()
+
+
+def test_outputs_and_decks_reproduce_the_miss(reference: Path) -> None:
+    res, traj, conv = _frames(reference).values()
+    assert list(res["state_id"]) == [0, 1] and list(res["source_index"]) == [17, 401]
+    assert set(traj["state_id"]) == {0, 1} and set(conv["state_id"]) == {0, 1}
+    # epoch 0 plus 3 epochs of 6 particles
+    assert list(conv.groupby("state_id")["evaluations"].max()) == [24, 24]
+    assert (res["evaluations"] == 24).all()
+    assert np.all(np.diff(conv[conv.state_id == 0]["best_cost"]) <= 0)  # a global best
+    manifest = json.loads((reference / "manifest.json").read_text())
+    assert manifest["status"] == "complete" and manifest["seed"] == 11
+    assert manifest["config"]["pso"]["particles"] == 6
+    for _, row in res.iterrows():
+        flown = fly(load_deck(reference / "decks" / f"state_{row.state_id:03d}.inp"))
+        assert flown.target_offset()["distance"] == row["miss_distance_m"]  # exactly
+        assert flown.touchdown_speed_mps == row["touchdown_speed_mps"]
+        assert row["cost"] == row["pso_best_cost"]  # the batch and the deck fly alike
+        last = traj[traj.state_id == row.state_id].iloc[-1]
+        assert last["gdalt"] == pytest.approx(2500.0, abs=1e-6)  # touchdown event
+
+
+def test_interrupted_run_resumes_to_the_same_rows(tmp_path: Path, reference: Path) -> None:
+    out = tmp_path / "run"
+    spec = RunSpec(out, load_config(overrides=TINY), seed=11)
+
+    def stop(_outcome: object) -> None:
+        raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        run_campaign(spec, _states(), "two states", progress=False, on_state_done=stop)
+    assert len(pd.read_parquet(out / "results.parquet")) == 1  # collated on the way out
+    assert json.loads((out / "manifest.json").read_text())["status"] == "incomplete"
+    again = run_campaign(spec, _states(), "two states", progress=False)
+    assert (again.done_before, again.done_now) == (1, 1)
+    _assert_same_run(reference, out)
+    third = run_campaign(spec, _states(), "two states", progress=False)
+    assert third.done_now == 0 and len(third.results) == 2  # nothing duplicated
+
+
+def test_resume_with_another_configuration_is_refused(tmp_path: Path, reference: Path) -> None:
+    out = tmp_path / "run"
+    run_campaign(RunSpec(out, load_config(overrides=TINY), seed=11), _states().iloc[:1],
+                 "one state", progress=False)  # fmt: skip
+    other = load_config(overrides={"pso": {"particles": 6, "epochs": 4}})
+    with pytest.raises(MplcliError, match="different config_sha256"):
+        run_campaign(RunSpec(out, other, seed=11), _states().iloc[:1], "one", progress=False)
+    with pytest.raises(MplcliError, match="different seed"):
+        run_campaign(RunSpec(out, load_config(overrides=TINY), seed=12), _states().iloc[:1],
+                     "one", progress=False)  # fmt: skip
+    forced = run_campaign(RunSpec(out, other, seed=11, force=True), _states().iloc[:1], "one",
+                          progress=False)  # fmt: skip
+    assert forced.done_now == 1 and int(forced.results["epochs"].iloc[0]) == 4
+
+
+def test_process_pool_and_dask_match_in_process(tmp_path: Path, reference: Path) -> None:
+    config = load_config(overrides=TINY)
+    pool = tmp_path / "pool"
+    run_campaign(RunSpec(pool, config, seed=11, workers=2), _states(), "two", progress=False)
+    _assert_same_run(reference, pool)
+    dask = tmp_path / "dask"
+    spec = RunSpec(dask, config, seed=11, workers=2, executor="dask", dask_processes=False)
+    run_campaign(spec, _states(), "two", progress=False)
+    _assert_same_run(reference, dask)
+
+
+def test_cli_optimize_and_report(tmp_path: Path, states_file: Path) -> None:
+    out = tmp_path / "cli"
+    runner = CliRunner()
+    args = ["optimize", str(states_file), "--out", str(out), "--particles", "6", "--epochs",
+            "3", "--seed", "11", "--workers", "1", "--quiet"]  # fmt: skip
+    done = runner.invoke(cli, args)
+    assert done.exit_code == 0, done.output
+    assert "2/2 states done" in done.output
+    rep = runner.invoke(cli, ["report", str(out), "--json", "--plots", str(tmp_path / "p")])
+    assert rep.exit_code == 0, rep.output
+    summary = json.loads(rep.stdout)
+    counts = {r["criterion"]: r["count"] for r in summary["table3"]}
+    assert counts["<= 1 km"] + counts["> 1 km"] == 2
+    assert [r["seed_share_pct"] for r in summary["table3"]] == [86.8, 89.5, 93.4, 6.6]
+    pngs = sorted(p.name for p in (tmp_path / "p").rglob("*.png"))
+    assert pngs == ["convergence.png", "footprints.png", "state_000.png", "state_001.png",
+                    "tracks.png"]  # fmt: skip
+    text = runner.invoke(cli, ["report", str(out)])
+    assert "Table 3" in text.output and "worst states" in text.output
+
+
+def test_bad_options_are_user_errors(tmp_path: Path, states_file: Path) -> None:
+    runner = CliRunner()
+    bad = runner.invoke(cli, ["optimize", str(states_file), "--out", str(tmp_path / "x"),
+                              "--workers", "0"])  # fmt: skip
+    assert isinstance(bad.exception, MplcliError) and "--workers" in str(bad.exception)
+    cfg = tmp_path / "c.toml"
+    cfg.write_text("[pso]\nparticels = 3\n")
+    bad = runner.invoke(cli, ["optimize", str(states_file), "--out", str(tmp_path / "y"),
+                              "--config", str(cfg)])  # fmt: skip
+    assert isinstance(bad.exception, MplcliError) and "particels" in str(bad.exception)
+    missing = runner.invoke(cli, ["report", str(tmp_path / "nothing")])
+    assert isinstance(missing.exception, MplcliError)
