@@ -7,6 +7,28 @@ these in and rejects duplicates.
 
 from __future__ import annotations
 
-from mplcli.deck.registry import Var  # noqa: F401  (used by entries below)
+from mplcli.deck.registry import REAL, STRING, Var
 
-EXTRA_VARS: list[Var] = []
+_SECTION = "Atmosphere and winds"
+
+EXTRA_VARS: list[Var] = [
+    Var("atmos", STRING, 1, "-", "",
+        "atmosphere model: 'tables' (prest/atemt/denkt), 'glenn' (NASA Glenn simple Mars "
+        "model), 'exponential' (atmrho0, atmhs, atmtem) or 'none' (vacuum); empty follows "
+        "npc(5): 6 tables, 0 none", _SECTION),
+    Var("gasr", REAL, 1, "J/(kg K)", 188.92,
+        "gas constant of the atmosphere (CO2: 8.314462618 / 0.0440095): rho = p / (gasr T)",
+        _SECTION),
+    Var("gasgam", REAL, 1, "-", 1.29,
+        "ratio of specific heats: speed of sound sqrt(gasgam gasr T)", _SECTION),
+    Var("atmrho0", REAL, 1, "kg/m^3", 0.016,
+        "exponential model: density at gdalt = 0", _SECTION),
+    Var("atmhs", REAL, 1, "m", 11300.0,
+        "exponential model: density scale height (0 or less: constant density)", _SECTION),
+    Var("atmtem", REAL, 1, "K", 220.0,
+        "exponential model: temperature (for pressure and speed of sound)", _SECTION),
+    Var("parrho", REAL, 1, "kg/m^3", 0.01319,
+        "parachute inflation model: reference density rho_ref; the diameter grows at "
+        "d(diamp1)/dt = V sqrt(rho / rho_ref) / parif(1) (the equivalent airspeed over "
+        "parif); default: Mars-GRAM mean surface density", "Aerodynamics and parachute"),
+]  # fmt: skip

@@ -1,0 +1,172 @@
+"""Fly decks: :func:`fly` for one trajectory, :func:`fly_batch` for many.
+
+Batch mode takes ONE compiled program plus per-trajectory values, so the optimizer never
+re-parses text::
+
+    program = compile_deck(load_deck("decks/mpl.inp"))
+    result = fly_batch(program, {(30.0, "bnkpc", 1): banks, "value@25": fire_times})
+
+Keys are ``(event_number, name, index)`` tuples or their text form (``bnkpc(1)@30``,
+``value@25``, ``gdalt`` for the first event); each maps to a scalar or an array of shape
+``(n,)``. A list of decks that share one event structure can be flown too
+(:func:`fly_batch` with a sequence of :class:`~mplcli.deck.Deck`). Every trajectory is
+flown by the same compiled kernel whether alone or in a batch, so the numbers agree.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from mplcli.deck.model import Deck
+from mplcli.engine import layout as L
+from mplcli.engine.integrator import NMISC, fly_many
+from mplcli.engine.program import KERNEL_ARRAYS, FlightProgram, Key, compile_deck, format_key
+from mplcli.engine.result import BatchResult, Trajectory
+from mplcli.errors import MplcliError
+
+Params = Mapping["Key | str", ArrayLike]
+
+
+def values_matrix(program: FlightProgram, params: Params | None = None,
+                  n: int | None = None) -> np.ndarray:  # fmt: skip
+    """The ``(n, m)`` values matrix: the program's baseline with ``params`` applied.
+
+    ``n`` defaults to the length of the array-valued parameters (1 if all are scalars).
+    """
+    params = dict(params or {})
+    columns: list[tuple[int, np.ndarray]] = []
+    sizes = set()
+    for key, val in params.items():
+        arr = np.asarray(val, dtype=float)
+        if arr.ndim > 1:
+            raise MplcliError(f"parameter {key!r}: expected a scalar or an array of shape (n,)")
+        if arr.ndim == 1:
+            sizes.add(arr.shape[0])
+        columns.append((program.column_of(key), arr))
+    if len(sizes) > 1:
+        raise MplcliError(f"batch parameters have different lengths: {sorted(sizes)}")
+    count = n if n is not None else (sizes.pop() if sizes else 1)
+    if sizes and count not in sizes:
+        raise MplcliError(f"n = {count} does not match the parameter length {sizes.pop()}")
+    values = np.tile(program.values, (count, 1))
+    for col, arr in columns:
+        values[:, col] = arr
+    _check(program, values)
+    return values
+
+
+def _check(program: FlightProgram, values: np.ndarray) -> None:
+    for col, key in enumerate(program.keys):
+        if key[1] == "dt":
+            bad = np.flatnonzero(~(values[:, col] > 0.0))
+            if len(bad):
+                raise MplcliError(
+                    f"{format_key(key)} must be positive "
+                    f"(trajectory {int(bad[0])} has {values[bad[0], col]!r})"
+                )
+
+
+def stack_decks(decks: Sequence[Deck]) -> tuple[FlightProgram, np.ndarray]:
+    """Compile decks sharing one event structure: ``(program of the first, values)``."""
+    if not decks:
+        raise MplcliError("no decks to fly")
+    programs = [compile_deck(d) for d in decks]
+    base = programs[0]
+    for p in programs[1:]:
+        if p.structure_digest != base.structure_digest:
+            raise MplcliError(_difference(base, p))
+    return base, np.stack([p.values for p in programs])
+
+
+def _difference(a: FlightProgram, b: FlightProgram) -> str:
+    head = f"{b.deck_path} does not share the event structure of {a.deck_path}: "
+    ea = [(e.number, e.kind, e.criterion) for e in a.events]
+    eb = [(e.number, e.kind, e.criterion) for e in b.events]
+    if ea != eb:
+        for x, y in zip(ea, eb, strict=False):
+            if x != y:
+                return head + f"event {x[0]:g} ({x[2]}) vs event {y[0]:g} ({y[2]})"
+        return head + f"{len(ea)} events vs {len(eb)}"
+    ka, kb = set(a.keys), set(b.keys)
+    if ka != kb:
+        only_a = sorted(ka - kb, key=str)
+        only_b = sorted(kb - ka, key=str)
+        parts = []
+        if only_a:
+            parts.append(f"only the first sets {', '.join(format_key(k) for k in only_a[:5])}")
+        if only_b:
+            parts.append(f"only {b.deck_path} sets {', '.join(format_key(k) for k in only_b[:5])}")
+        return head + "; ".join(parts)
+    for name in KERNEL_ARRAYS:
+        if not np.array_equal(a.arrays[name], b.arrays[name]):
+            what = {
+                "hdr": "tables",
+                "pool": "table breakpoints or values",
+                "s0": "models (atmosphere, defaults)",
+                "ev_reset": "steering re-sets",
+            }
+            return head + f"they differ in {what.get(name, name)}"
+    return head + "the input order differs"
+
+
+def run_kernel(program: FlightProgram, values: np.ndarray, record: bool = True) -> BatchResult:
+    """Fly every row of ``values`` (shape ``(n, len(program.keys))``) with ``program``."""
+    values = np.ascontiguousarray(values, dtype=float)
+    if values.ndim != 2 or values.shape[1] != len(program.keys):
+        raise MplcliError(f"values must have shape (n, {len(program.keys)}), not {values.shape}")
+    n = values.shape[0]
+    n_ev = len(program.events)
+    ev_state = np.zeros((n, n_ev), np.int64)
+    ev_time = np.zeros((n, n_ev))
+    ev_row = np.zeros((n, n_ev), np.int64)
+    final = np.zeros((n, L.NOUT))
+    misc = np.zeros((n, NMISC))
+    arrays = [program.arrays[k] for k in KERNEL_ARRAYS]
+    kernel: Any = fly_many
+    records, offsets = kernel(*arrays, values, record, ev_state, ev_time, ev_row, final, misc)
+    return BatchResult(program, values, records, offsets, final, ev_state, ev_time, ev_row, misc)
+
+
+def fly_batch(
+    source: FlightProgram | Deck | Sequence[Deck],
+    params: Params | None = None,
+    n: int | None = None,
+    record: bool = True,
+) -> BatchResult:
+    """Fly many trajectories that share one event structure.
+
+    Parameters
+    ----------
+    source
+        A compiled program, a deck, or a sequence of decks sharing one structure.
+    params
+        Per-trajectory values, ``{key: scalar or array (n,)}`` (only with a program or deck).
+    n
+        Number of trajectories (default: the parameters' length).
+    record
+        Keep the ``pinc`` rows; ``False`` keeps only the start, events, cut-off and stop.
+    """
+    if isinstance(source, Sequence) and not isinstance(source, (str, bytes)):
+        if params:
+            raise MplcliError("params apply to one program; pass decks or params, not both")
+        program, values = stack_decks(list(source))
+        _check(program, values)
+    else:
+        program = source if isinstance(source, FlightProgram) else compile_deck(source)
+        values = values_matrix(program, params, n)
+    return run_kernel(program, values, record)
+
+
+def fly(
+    source: FlightProgram | Deck,
+    overrides: Mapping[Key | str, float] | None = None,
+    record: bool = True,
+) -> Trajectory:
+    """Fly one trajectory (the program's values with ``overrides`` applied)."""
+    program = source if isinstance(source, FlightProgram) else compile_deck(source)
+    values = values_matrix(program, dict(overrides or {}), 1)
+    return run_kernel(program, values, record).trajectory(0)

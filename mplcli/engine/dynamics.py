@@ -1,0 +1,478 @@
+"""Equations of motion of the 3-DOF point mass, and every output variable.
+
+:func:`derivs` is the one function that evaluates the vehicle and its environment at a
+state: it fills the output vector ``o`` (see :data:`.layout.OUTPUT_NAMES`) and the state
+derivative ``dy``. Conventions are in :mod:`.frames`; slot names in :mod:`.layout`.
+
+Models (per evaluation, in this order):
+
+1. geodetic position and NED basis; planet-relative velocity components;
+2. steering: ``alpha``, ``beta``, ``bnkang`` and throttle ``eta`` from their polynomials
+   (:func:`channel`);
+3. atmosphere (tables, NASA Glenn, exponential or none) times the density multiplier
+   ``denkt * denkm``; winds ``vwut * vwum`` (north) and ``vwvt * vwvm`` (east);
+4. aerodynamics on the air-relative velocity: drag ``q sref cd`` along ``-x_w``, lift
+   ``q sref cl`` along the banked lift direction, parachute drag
+   ``q cdp1t drgpk pi diamp^2 / 4`` along ``-x_w`` while ``npc(32)`` is non-zero;
+5. engine 1 while ``iengmf(1) = 1`` and propellant remains: vacuum thrust
+   ``eta * tvc1t`` (negative clipped to 0), delivered thrust ``eta tvc1t - ae1t p``
+   (clipped at 0) along the gimbal direction; weight flow ``eta tvc1t / ispv`` (N/s, the
+   seed's ``iwdf = 2``), so the mass flow is ``eta tvc1t / (ispv go)``; drawn from
+   ``wprop`` when ``iwpf(1) = 1``;
+6. gravity (point mass for ``npc(16) = 1``, else zonal J2..J8) and the Coriolis and
+   centrifugal terms of the rotating planet-fixed frame;
+7. parachute inflation while ``parif(1) > 0``:
+   ``d(diamp1)/dt = V_e / parif(1)``, ``V_e = |v_air| sqrt(rho / parrho)`` the equivalent
+   airspeed (``parrho`` defaults to Mars' mean surface density, 0.01319 kg/m^3). The
+   canopy grows one metre in diameter per ``parif`` metres of equivalent air distance: a
+   constant filling distance as in the classical fill-constant model ``t_fill = n D / V``,
+   with the canopy's opening speed scaling with the square root of the dynamic pressure.
+   With the seed's ``parif = 70`` the MPL deck's 13 m chute opens in about 3 s from its
+   500 m/s, 13 km handoff.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from mplcli.engine.frames import cartesian_from_geodetic, geodetic_trig, ned_basis, ned_from_trig
+from mplcli.engine.layout import (
+    ATM_EXPONENTIAL,
+    ATM_GLENN,
+    ATM_TABLES,
+    CH_ALPHA,
+    CH_BANK,
+    CH_BETA,
+    CH_ETA,
+    F_FRAME,
+    F_G,
+    F_JN,
+    H_NDIM,
+    H_NX,
+    H_NY,
+    H_VOFF,
+    H_XOFF,
+    H_XVAR,
+    H_YOFF,
+    H_YVAR,
+    LEVEL_FULL,
+    NH,
+    O_ALPHA,
+    O_ATEM,
+    O_AZVELR,
+    O_BETA,
+    O_BNKANG,
+    O_CD,
+    O_CDP1,
+    O_CL,
+    O_CROSSRANGE,
+    O_DIAMP1,
+    O_DOWNRANGE,
+    O_ETA,
+    O_EVENT,
+    O_GAMMAR,
+    O_GDALT,
+    O_GDLAT,
+    O_LONG,
+    O_MACH,
+    O_PRES,
+    O_Q,
+    O_RHO,
+    O_TDURP,
+    O_THRUST,
+    O_TIME,
+    O_UR,
+    O_UW,
+    O_VELR,
+    O_VR,
+    O_VW,
+    O_VXI,
+    O_WEIGHT,
+    O_WPROP,
+    O_WR,
+    O_XI,
+    R_AE1T,
+    R_ATEMT,
+    R_CDP1T,
+    R_CDT,
+    R_CLT,
+    R_DENKT,
+    R_PI1T,
+    R_PREST,
+    R_TVC1T,
+    R_VWUT,
+    R_VWVT,
+    R_YI1T,
+    S_ATMOS,
+    S_AZVELR,
+    S_CDM,
+    S_CLM,
+    S_CUTOFF,
+    S_DENKM,
+    S_DRGPK,
+    S_GAMMAR,
+    S_GASGAM,
+    S_GASR,
+    S_GDALT,
+    S_GDLAT,
+    S_GO,
+    S_HS,
+    S_IENG,
+    S_ISPV,
+    S_IWPF,
+    S_LATREF,
+    S_LONG,
+    S_LONREF,
+    S_MU,
+    S_NEEDANG,
+    S_NPC3,
+    S_NPC4,
+    S_NPC16,
+    S_NPC32,
+    S_OMEGA,
+    S_PARIF,
+    S_PARRHO,
+    S_RE,
+    S_RHO0,
+    S_RP,
+    S_SREF,
+    S_TEM,
+    S_TIME,
+    S_VELR,
+    S_VWUM,
+    S_VWVM,
+    S_XI,
+    T_HDR,
+    Y_DIAMP,
+    Y_MASS,
+    Y_WPROP,
+)  # fmt: skip
+from mplcli.environment._jit import hot
+from mplcli.environment.atmosphere import exponential, glenn, sound_speed, table_state
+from mplcli.environment.gravity import zonal_gravity_at
+from mplcli.environment.interp import interp1_pool, interp2_pool
+
+DEG = math.pi / 180.0
+
+
+@hot
+def table_value(role: int, ti: np.ndarray, pool: np.ndarray, o: np.ndarray) -> float:
+    """Value of the table in force for ``role``, its variables read from the outputs ``o``.
+
+    ``ti[role]`` is the table id (-1: none, giving 1 for ``denkt`` and 0 otherwise); the
+    header of table ``k`` is ``ti[T_HDR + NH k : T_HDR + NH (k + 1)]``, offsets into ``pool``.
+    """
+    tid = ti[role]
+    if tid < 0:
+        return 1.0 if role == R_DENKT else 0.0
+    h = T_HDR + NH * tid
+    ndim = ti[h + H_NDIM]
+    vo = ti[h + H_VOFF]
+    if ndim == 0:
+        return pool[vo]
+    x = o[ti[h + H_XVAR]]
+    if ndim == 1:
+        return interp1_pool(x, pool, ti[h + H_XOFF], pool, vo, ti[h + H_NX])
+    return interp2_pool(
+        x, o[ti[h + H_YVAR]], pool, ti[h + H_XOFF], ti[h + H_NX], pool, ti[h + H_YOFF],
+        ti[h + H_NY], pool, vo,
+    )  # fmt: skip
+
+
+@hot
+def channel(f: np.ndarray, ch: int, t: float) -> float:
+    """A steering channel's command: ``c1 + c2 tau + c3 tau^2 + c4 tau^3``, ``tau = t - t0``."""
+    k = F_G + 5 * ch
+    tau = t - f[k + 4]
+    return f[k] + tau * (f[k + 1] + tau * (f[k + 2] + tau * f[k + 3]))
+
+
+@hot
+def initial_state(f: np.ndarray, y: np.ndarray) -> None:
+    """Position and velocity (planet-fixed) from the initial-state settings, into ``y``."""
+    re = f[S_RE]
+    rp = f[S_RP]
+    om = f[S_OMEGA]
+    th = om * f[S_TIME]
+    c = math.cos(th)
+    sn = math.sin(th)
+    if f[S_NPC4] == 2.0:
+        x, yy, z = cartesian_from_geodetic(f[S_GDLAT] * DEG, f[S_LONG] * DEG, f[S_GDALT], re, rp)
+    else:
+        xi, yi, zi = f[S_XI], f[S_XI + 1], f[S_XI + 2]
+        x, yy, z = c * xi + sn * yi, -sn * xi + c * yi, zi
+    y[0] = x
+    y[1] = yy
+    y[2] = z
+    if f[S_NPC3] == 4.0:
+        sl, cl, so, co, _ = geodetic_trig(x, yy, z, re, rp)
+        nx, ny, nz, ex, ey, ez, dx, dy, dz = ned_from_trig(sl, cl, so, co)
+        v = f[S_VELR]
+        psi = f[S_AZVELR] * DEG
+        gam = f[S_GAMMAR] * DEG
+        vn = v * math.cos(gam) * math.cos(psi)
+        ve = v * math.cos(gam) * math.sin(psi)
+        vd = -v * math.sin(gam)
+        y[3] = vn * nx + ve * ex + vd * dx
+        y[4] = vn * ny + ve * ey + vd * dy
+        y[5] = vn * nz + ve * ez + vd * dz
+    else:
+        vxi, vyi, vzi = f[S_XI + 3], f[S_XI + 4], f[S_XI + 5]
+        # planet-relative velocity: rotate, then remove the frame's velocity omega x r
+        y[3] = c * vxi + sn * vyi + om * yy
+        y[4] = -sn * vxi + c * vyi - om * x
+        y[5] = vzi
+
+
+@hot
+def range_frame(f: np.ndarray, o: np.ndarray) -> None:
+    """Set up the down/cross-range frame in ``f`` from the initial outputs ``o`` (see frames)."""
+    lat = o[O_GDLAT] * DEG
+    lon = o[O_LONG] * DEG
+    psi = o[O_AZVELR] * DEG
+    nx, ny, nz, ex, ey, ez, _, _, _ = ned_basis(lat, lon)
+    p0 = (math.cos(lat) * math.cos(lon), math.cos(lat) * math.sin(lon), math.sin(lat))
+    e0 = (
+        math.cos(psi) * nx + math.sin(psi) * ex,
+        math.cos(psi) * ny + math.sin(psi) * ey,
+        math.cos(psi) * nz + math.sin(psi) * ez,
+    )
+    # right-hand normal: e0 x p0
+    nr = (
+        e0[1] * p0[2] - e0[2] * p0[1],
+        e0[2] * p0[0] - e0[0] * p0[2],
+        e0[0] * p0[1] - e0[1] * p0[0],
+    )
+    for i in range(3):
+        f[F_FRAME + i] = p0[i]
+        f[F_FRAME + 3 + i] = e0[i]
+        f[F_FRAME + 6 + i] = nr[i]
+    f[F_FRAME + 11] = 0.5 * (f[S_RE] + f[S_RP])
+    s_t, c_t = track(f[S_LATREF] * DEG, f[S_LONREF] * DEG, f)
+    f[F_FRAME + 9] = s_t
+    f[F_FRAME + 10] = c_t
+
+
+@hot
+def track(lat: float, lon: float, f: np.ndarray) -> tuple[float, float]:
+    """Along- and cross-track coordinates (m) of a point in the range frame stored in ``f``."""
+    k = F_FRAME
+    u0 = math.cos(lat) * math.cos(lon)
+    u1 = math.cos(lat) * math.sin(lon)
+    u2 = math.sin(lat)
+    along = math.atan2(
+        u0 * f[k + 3] + u1 * f[k + 4] + u2 * f[k + 5], u0 * f[k] + u1 * f[k + 1] + u2 * f[k + 2]
+    )
+    across = u0 * f[k + 6] + u1 * f[k + 7] + u2 * f[k + 8]
+    across = max(-1.0, min(1.0, across))
+    return f[k + 11] * along, f[k + 11] * math.asin(across)
+
+
+@hot
+def derivs(
+    t: float,
+    y: np.ndarray,
+    f: np.ndarray,
+    ti: np.ndarray,
+    pool: np.ndarray,
+    t_event: float,
+    event_number: float,
+    level: int,
+    o: np.ndarray,
+    dy: np.ndarray,
+) -> None:
+    """Evaluate the outputs ``o`` and the state derivative ``dy`` at ``(t, y)``.
+
+    ``f`` packs the settings in force, the zonal coefficients, the steering laws and the
+    range frame (offsets in :mod:`.layout`); ``ti`` the table ids per role and the table
+    headers; ``pool`` the table breakpoints and values. ``t_event`` is the time of the last
+    event and ``event_number`` its number. ``level`` :data:`.layout.LEVEL_STAGE` skips the
+    angle outputs (gdlat, long, azvelr, gammar) unless a table reads them;
+    :data:`.layout.LEVEL_OUTPUTS` fills every output except the down/cross range and the
+    inertial state, which :data:`.layout.LEVEL_FULL` adds.
+    """
+    x = y[0]
+    yy = y[1]
+    z = y[2]
+    vx = y[3]
+    vy = y[4]
+    vz = y[5]
+    m = y[Y_MASS]
+    dia = y[Y_DIAMP]
+    re = f[S_RE]
+    go = f[S_GO]
+    sl, cl, so, co, h = geodetic_trig(x, yy, z, re, f[S_RP])
+    nx, ny, nz, ex, ey, ez, dx, dyy, dz = ned_from_trig(sl, cl, so, co)
+    ur = vx * nx + vy * ny + vz * nz
+    vr = vx * ex + vy * ey + vz * ez
+    wr = vx * dx + vy * dyy + vz * dz
+    velr = math.sqrt(vx * vx + vy * vy + vz * vz)
+    if level > 0 or f[S_NEEDANG] != 0.0:
+        az = math.atan2(vr, ur) / DEG
+        if az < 0.0:
+            az += 360.0
+        o[O_GDLAT] = math.atan2(sl, cl) / DEG
+        o[O_LONG] = math.atan2(so, co) / DEG
+        o[O_AZVELR] = az
+        o[O_GAMMAR] = math.atan2(-wr, math.sqrt(ur * ur + vr * vr)) / DEG
+    o[O_TIME] = t
+    o[O_TDURP] = t - t_event
+    o[O_EVENT] = event_number
+    o[O_GDALT] = h
+    o[O_VELR] = velr
+    o[O_UR] = ur
+    o[O_VR] = vr
+    o[O_WR] = wr
+    o[O_WPROP] = y[Y_WPROP]
+    o[O_WEIGHT] = m * go
+    o[O_DIAMP1] = dia
+    alpha = channel(f, CH_ALPHA, t)
+    beta = channel(f, CH_BETA, t)
+    bank = channel(f, CH_BANK, t)
+    eta = channel(f, CH_ETA, t)
+    o[O_ALPHA] = alpha
+    o[O_BETA] = beta
+    o[O_BNKANG] = bank
+    o[O_ETA] = eta
+
+    # atmosphere and winds
+    r_gas = f[S_GASR]
+    mode = f[S_ATMOS]
+    if mode == ATM_TABLES:
+        p, tem, rho = table_state(
+            table_value(R_PREST, ti, pool, o), table_value(R_ATEMT, ti, pool, o), 1.0, r_gas
+        )
+    elif mode == ATM_GLENN:
+        p, tem, rho = glenn(h)
+    elif mode == ATM_EXPONENTIAL:
+        p, tem, rho = exponential(h, f[S_RHO0], f[S_HS], f[S_TEM], r_gas)
+    else:
+        p, tem, rho = 0.0, 0.0, 0.0
+    rho *= table_value(R_DENKT, ti, pool, o) * f[S_DENKM]
+    a_sound = sound_speed(tem, f[S_GASGAM], r_gas)
+    o[O_RHO] = rho
+    o[O_PRES] = p
+    o[O_ATEM] = tem
+    uw = table_value(R_VWUT, ti, pool, o) * f[S_VWUM]
+    vw = table_value(R_VWVT, ti, pool, o) * f[S_VWVM]
+    o[O_UW] = uw
+    o[O_VW] = vw
+    wx = vx - uw * nx - vw * ex
+    wy = vy - uw * ny - vw * ey
+    wz = vz - uw * nz - vw * ez
+    vair = math.sqrt(wx * wx + wy * wy + wz * wz)
+    q = 0.5 * rho * vair * vair
+    o[O_Q] = q
+    o[O_MACH] = vair / a_sound if a_sound > 0.0 else 0.0
+
+    # wind axes: x_w along v_air, z_0 the wings-level "down" perpendicular to it
+    if vair > 1e-9:
+        xw0, xw1, xw2 = wx / vair, wy / vair, wz / vair
+    else:
+        xw0, xw1, xw2 = dx, dyy, dz
+    d = dx * xw0 + dyy * xw1 + dz * xw2
+    z00, z01, z02 = dx - d * xw0, dyy - d * xw1, dz - d * xw2
+    n0 = math.sqrt(z00 * z00 + z01 * z01 + z02 * z02)
+    if n0 < 1e-9:
+        d = nx * xw0 + ny * xw1 + nz * xw2
+        z00, z01, z02 = nx - d * xw0, ny - d * xw1, nz - d * xw2
+        n0 = math.sqrt(z00 * z00 + z01 * z01 + z02 * z02)
+        if n0 < 1e-9:
+            d = ex * xw0 + ey * xw1 + ez * xw2
+            z00, z01, z02 = ex - d * xw0, ey - d * xw1, ez - d * xw2
+            n0 = math.sqrt(z00 * z00 + z01 * z01 + z02 * z02)
+    z00 /= n0
+    z01 /= n0
+    z02 /= n0
+    # y_0 = z_0 x x_w (right of the flight direction)
+    y00 = z01 * xw2 - z02 * xw1
+    y01 = z02 * xw0 - z00 * xw2
+    y02 = z00 * xw1 - z01 * xw0
+    cs = math.cos(bank * DEG)
+    ss = math.sin(bank * DEG)
+    zw0, zw1, zw2 = cs * z00 - ss * y00, cs * z01 - ss * y01, cs * z02 - ss * y02
+
+    c_drag = table_value(R_CDT, ti, pool, o) * f[S_CDM]
+    c_lift = table_value(R_CLT, ti, pool, o) * f[S_CLM]
+    cdp = table_value(R_CDP1T, ti, pool, o) * f[S_DRGPK]
+    o[O_CD] = c_drag
+    o[O_CL] = c_lift
+    o[O_CDP1] = cdp
+    sref = f[S_SREF]
+    drag = q * sref * c_drag
+    if f[S_NPC32] != 0.0:
+        drag += q * cdp * 0.25 * math.pi * dia * dia
+    lift = q * sref * c_lift
+    fx = -drag * xw0 - lift * zw0
+    fy = -drag * xw1 - lift * zw1
+    fz = -drag * xw2 - lift * zw2
+
+    # engine 1
+    thrust = 0.0
+    wdot = 0.0
+    if f[S_IENG] == 1.0 and f[S_CUTOFF] == 0.0:
+        tvac = eta * table_value(R_TVC1T, ti, pool, o)
+        if tvac < 0.0:
+            tvac = 0.0
+        thrust = tvac - table_value(R_AE1T, ti, pool, o) * p
+        if thrust < 0.0:
+            thrust = 0.0
+        if thrust > 0.0:
+            yw0, yw1, yw2 = cs * y00 + ss * z00, cs * y01 + ss * z01, cs * y02 + ss * z02
+            ca = math.cos(alpha * DEG)
+            sa = math.sin(alpha * DEG)
+            cb = math.cos(beta * DEG)
+            sb = math.sin(beta * DEG)
+            pg = table_value(R_PI1T, ti, pool, o) * DEG
+            yg = table_value(R_YI1T, ti, pool, o) * DEG
+            tx_b = math.cos(pg) * math.cos(yg)
+            ty_b = math.cos(pg) * math.sin(yg)
+            tz_b = -math.sin(pg)
+            # the thrust direction's components along the banked wind axes
+            cx = tx_b * ca * cb + ty_b * sb + tz_b * sa * cb
+            cy = -tx_b * ca * sb + ty_b * cb - tz_b * sa * sb
+            cz = -tx_b * sa + tz_b * ca
+            fx += thrust * (cx * xw0 + cy * yw0 + cz * zw0)
+            fy += thrust * (cx * xw1 + cy * yw1 + cz * zw1)
+            fz += thrust * (cx * xw2 + cy * yw2 + cz * zw2)
+        isp = f[S_ISPV]
+        if isp > 0.0:
+            wdot = tvac / isp
+    o[O_THRUST] = thrust
+
+    # gravity and the rotating frame
+    nmax = 1 if f[S_NPC16] == 1.0 else 8
+    gx, gy, gz = zonal_gravity_at(x, yy, z, f[S_MU], re, f, F_JN, nmax)
+    om = f[S_OMEGA]
+    dy[0] = vx
+    dy[1] = vy
+    dy[2] = vz
+    dy[3] = fx / m + gx + 2.0 * om * vy + om * om * x
+    dy[4] = fy / m + gy - 2.0 * om * vx + om * om * yy
+    dy[5] = fz / m + gz
+    dy[Y_MASS] = -wdot / go
+    dy[Y_WPROP] = -wdot if f[S_IWPF] == 1.0 else 0.0
+    parif = f[S_PARIF]
+    if parif > 0.0 and rho > 0.0:
+        # equivalent airspeed V sqrt(rho / rho_ref) per parif metres
+        dy[Y_DIAMP] = vair * math.sqrt(rho / f[S_PARRHO]) / parif
+    else:
+        dy[Y_DIAMP] = 0.0
+
+    if level == LEVEL_FULL:
+        s_v, c_v = track(math.atan2(sl, cl), math.atan2(so, co), f)
+        o[O_DOWNRANGE] = f[F_FRAME + 9] - s_v
+        o[O_CROSSRANGE] = f[F_FRAME + 10] - c_v
+        th = om * t
+        c = math.cos(th)
+        sn = math.sin(th)
+        o[O_XI] = c * x - sn * yy
+        o[O_XI + 1] = sn * x + c * yy
+        o[O_XI + 2] = z
+        ivx = vx - om * yy
+        ivy = vy + om * x
+        o[O_VXI] = c * ivx - sn * ivy
+        o[O_VXI + 1] = sn * ivx + c * ivy
+        o[O_VXI + 2] = vz

@@ -1,0 +1,588 @@
+"""The flight loop: fixed-step RK4, events as POST runs them, stop conditions, records.
+
+One trajectory is flown by :func:`fly_one`; :func:`fly_many` flies a batch by calling it
+for each row of a values matrix, so a batch and trajectories flown alone give identical
+numbers. Both are numba-compiled; ``NUMBA_DISABLE_JIT=1`` runs them as plain Python.
+
+**Steps.** RK4 with step ``dt`` (the setting in force). A step is shortened so it ends
+exactly on the next output time (multiples of ``pinc`` from the start), on ``maxtim``, and
+on the firing time of any armed event whose criterion is ``time`` or ``tdurp`` (their
+crossing time is known in advance). After an event the next step starts at the event.
+
+**Events.** Event 0 (the deck's first) fires at the start. Then the armed set is the
+*next primary event* (the first primary after the last primary fired) plus *one secondary
+event*: the first secondary after the last primary fired, then, once it fires, the
+secondary right after it in the deck, and so on (a chain, in deck order, up to the next
+primary). When the next primary fires, every secondary between it and the previous
+primary that has not fired is marked skipped. ``tdurp`` is the time since the most recent
+event of either kind.
+
+An armed event fires when its criterion crosses its value (either direction) during a
+step: the step is re-integrated from its start with the length found by the Illinois
+(modified regula falsi) method on the step length until the criterion is within
+``1e-12 * max(1, |value|)`` of the value or the bracket is shorter than 1e-10 s. A
+``time``/``tdurp`` criterion fires when reached, or at once if it is already passed when
+the event is armed (a ``tdurp = 0`` event fires immediately). Any other criterion already
+within tolerance of its value when armed fires at once. Several events due at the same
+instant fire one after another: the armed secondary first, then the primary.
+
+**Stops.** The run ends ``ok`` when a final event fires (``endprb``, ``endjob``, or the
+``fesn`` event; if no event is marked, the deck's last). Otherwise it stops with status
+``impact`` (``gdalt`` falls through ``altref``, the landing surface), ``altmin``
+(falls through ``altmin``), ``altmax`` (rises through ``altmax``), ``maxtim`` (time reaches
+``maxtim``), ``nan`` (a non-finite state) or ``steps`` (more than
+:data:`.layout.MAX_STEPS` steps). Altitude stops land on the crossing like events; when an
+event and a stop fall on the same instant the event fires first.
+
+**Propellant.** While engine 1 burns and draws from the tanks (``iwpf(1) = 1``), the
+instant ``wprop`` reaches 0 is found like an event; the engine is then cut for the rest
+of the flight and a record is written.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from mplcli.engine.dynamics import derivs, initial_state, range_frame
+from mplcli.engine.layout import (
+    CHANNEL_SLOTS,
+    EV_FIRED,
+    EV_NOT_REACHED,
+    EV_SKIPPED,
+    F_G,
+    F_JN,
+    LEVEL_FULL,
+    LEVEL_OUTPUTS,
+    LEVEL_STAGE,
+    MAX_STEPS,
+    NCH,
+    NF,
+    NOUT,
+    NROLE,
+    NS,
+    NY,
+    O_AZVELR,
+    O_CROSSRANGE,
+    O_DOWNRANGE,
+    O_GAMMAR,
+    O_GDALT,
+    O_GDLAT,
+    O_LONG,
+    O_TDURP,
+    O_TIME,
+    O_VXI,
+    O_WPROP,
+    O_XI,
+    OP_SET_DIAMP,
+    OP_SET_WEIGHT,
+    OP_SET_WPROP,
+    OP_SUB_WEIGHT,
+    S_ALTMAX,
+    S_ALTMIN,
+    S_ALTREF,
+    S_CUTOFF,
+    S_DIAMP1,
+    S_DT,
+    S_GO,
+    S_IENG,
+    S_IWPF,
+    S_J2,
+    S_LATREF,
+    S_LONREF,
+    S_MAXTIM,
+    S_PINC,
+    S_RE,
+    S_RP,
+    S_TIME,
+    S_WGTSG,
+    S_WJETT,
+    S_WPROPI,
+    ST_ALTMAX,
+    ST_ALTMIN,
+    ST_IMPACT,
+    ST_MAXTIM,
+    ST_NAN,
+    ST_OK,
+    ST_RUNNING,
+    ST_STEPS,
+    T_HDR,
+    Y_DIAMP,
+    Y_MASS,
+    Y_WPROP,
+)  # fmt: skip
+from mplcli.environment._jit import hot
+
+#: Columns of the per-trajectory ``misc`` output.
+MISC_NAMES = ("status", "steps", "rk4_calls", "cutoff_time", "lonref", "latrefgd", "altref",
+              "re", "rp")  # fmt: skip
+NMISC = len(MISC_NAMES)
+
+# candidate kinds in the crossing search, in priority order
+_K_SEC, _K_PRI, _K_CUT, _K_IMPACT, _K_ALTMIN, _K_ALTMAX = range(6)
+
+
+@hot
+def _is_time(code: int) -> bool:
+    return code == O_TIME or code == O_TDURP
+
+
+@hot
+def _level(code: int) -> int:
+    """The derivative level at which output ``code`` is computed."""
+    if code == O_DOWNRANGE or code == O_CROSSRANGE or (O_XI <= code <= O_VXI + 2):
+        return LEVEL_FULL
+    if code == O_GDLAT or code == O_LONG or code == O_AZVELR or code == O_GAMMAR:
+        return LEVEL_OUTPUTS
+    return LEVEL_STAGE
+
+
+@hot
+def _rk4(t, y, h, k1, f, ti, pool, t_ev, evn, o, w, yout):
+    """One RK4 step of length ``h`` from ``(t, y)`` given ``k1 = f(t, y)``, into ``yout``."""
+    k2 = w[1]
+    k3 = w[2]
+    k4 = w[3]
+    yt = w[4]
+    for i in range(NY):
+        yt[i] = y[i] + 0.5 * h * k1[i]
+    derivs(t + 0.5 * h, yt, f, ti, pool, t_ev, evn, LEVEL_STAGE, o, k2)
+    for i in range(NY):
+        yt[i] = y[i] + 0.5 * h * k2[i]
+    derivs(t + 0.5 * h, yt, f, ti, pool, t_ev, evn, LEVEL_STAGE, o, k3)
+    for i in range(NY):
+        yt[i] = y[i] + h * k3[i]
+    derivs(t + h, yt, f, ti, pool, t_ev, evn, LEVEL_STAGE, o, k4)
+    for i in range(NY):
+        yout[i] = y[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+
+
+@hot
+def _crit(code, t, y, f, ti, pool, t_ev, evn, o, scratch):
+    """Output ``code`` at ``(t, y)`` (fills ``o``)."""
+    level = max(_level(code), LEVEL_OUTPUTS)
+    derivs(t, y, f, ti, pool, t_ev, evn, level, o, scratch)
+    return o[code]
+
+
+@hot
+def _root(code, value, t, y, h, g0, g1, k1, f, ti, pool, t_ev, evn, o, w):
+    """Step length in ``(0, h]`` at which output ``code`` crosses ``value`` (Illinois)."""
+    a = 0.0
+    fa = g0
+    b = h
+    fb = g1
+    ftol = 1e-12 * max(1.0, abs(value))
+    ytrial = w[6]
+    c = b
+    for _ in range(100):
+        if fb == fa:
+            c = b
+            break
+        c = b - fb * (b - a) / (fb - fa)
+        if c <= min(a, b) or c >= max(a, b):
+            c = 0.5 * (a + b)
+        _rk4(t, y, c, k1, f, ti, pool, t_ev, evn, o, w, ytrial)
+        fc = _crit(code, t + c, ytrial, f, ti, pool, t_ev, evn, o, w[7]) - value
+        if abs(fc) <= ftol:
+            break
+        if (fc > 0.0) == (fb > 0.0):
+            fa *= 0.5
+        else:
+            a = b
+            fa = fb
+        b = c
+        fb = fc
+        if abs(b - a) < 1e-10:
+            break
+    return c
+
+
+@njit(cache=True)
+def _push(rec, nrec, o):
+    if nrec == rec.shape[0]:
+        bigger = np.empty((2 * rec.shape[0], NOUT))
+        bigger[:nrec] = rec[:nrec]
+        rec = bigger
+    rec[nrec, :] = o
+    return rec, nrec + 1
+
+
+@hot
+def _apply(e, values, asg_ptr, asg_slot, asg_op, asg_vcol, tas_ptr, tas_role, tas_tid,
+           f, ti, y, started):  # fmt: skip
+    """Apply event ``e``'s assignments and tables to the settings (and the state if started)."""
+    for k in range(asg_ptr[e], asg_ptr[e + 1]):
+        v = values[asg_vcol[k]]
+        f[asg_slot[k]] = v
+        if started:
+            op = asg_op[k]
+            if op == OP_SET_WEIGHT:
+                y[Y_MASS] = v / f[S_GO]
+            elif op == OP_SUB_WEIGHT:
+                y[Y_MASS] -= v / f[S_GO]
+            elif op == OP_SET_WPROP:
+                y[Y_WPROP] = v
+                if v > 0.0:
+                    f[S_CUTOFF] = 0.0
+            elif op == OP_SET_DIAMP:
+                y[Y_DIAMP] = v
+    for k in range(tas_ptr[e], tas_ptr[e + 1]):
+        ti[tas_role[k]] = tas_tid[k]
+
+
+@hot
+def _next_primary(kind, after):
+    for e in range(after + 1, kind.shape[0]):
+        if kind[e] == 0:
+            return e
+    return -1
+
+
+@hot
+def _secondary_after(kind, after, next_p):
+    e = after + 1
+    if e < kind.shape[0] and kind[e] == 1 and (next_p < 0 or e < next_p):
+        return e
+    return -1
+
+
+@hot
+def _reset_channels(f, ev_reset, e, t):
+    for ch in range(NCH):
+        if e == 0 or ev_reset[e, ch] == 1:
+            for j in range(4):
+                f[F_G + 5 * ch + j] = f[CHANNEL_SLOTS[ch] + j]
+            f[F_G + 5 * ch + 4] = t
+
+
+@njit(cache=True)
+def fly_one(
+    ev_kind, ev_crit, ev_vcol, ev_final, ev_number, ev_reset,
+    asg_ptr, asg_slot, asg_op, asg_vcol, tas_ptr, tas_role, tas_tid, hdr, pool, s0,
+    values, record, ev_state, ev_time, ev_row, final, misc,
+):  # fmt: skip
+    """Fly one trajectory.
+
+    Returns ``(records, n_records)``; fills ``ev_state``, ``ev_time``, ``ev_row`` (per
+    event), ``final`` (the outputs at the stop) and ``misc`` (:data:`MISC_NAMES`). The
+    structure arrays are those of :class:`.program.FlightProgram`; ``values`` is one row.
+    """
+    n_ev = ev_kind.shape[0]
+    f = np.zeros(NF)
+    f[:NS] = s0
+    ti = np.empty(T_HDR + hdr.size, np.int64)
+    ti[:NROLE] = -1
+    ti[T_HDR:] = hdr.ravel()
+    o = np.zeros(NOUT)
+    o_end = np.zeros(NOUT)
+    w = np.zeros((8, NY))
+    y = np.zeros(NY)
+    k1 = np.zeros(NY)
+    ynew = np.zeros(NY)
+    k1new = np.zeros(NY)
+    rec = np.empty((256 if record else 16, NOUT))
+    nrec = 0
+    for e in range(n_ev):
+        ev_state[e] = EV_NOT_REACHED
+        ev_time[e] = np.nan
+        ev_row[e] = -1
+    misc[3] = np.nan
+
+    # --- event 0: settings, initial state, steering laws, range frame
+    _apply(0, values, asg_ptr, asg_slot, asg_op, asg_vcol, tas_ptr, tas_role, tas_tid, f, ti,
+           y, False)  # fmt: skip
+    for j in range(7):
+        f[F_JN + 2 + j] = f[S_J2 + j]
+    initial_state(f, y)
+    y[Y_MASS] = (f[S_WGTSG] - f[S_WJETT]) / f[S_GO]
+    y[Y_WPROP] = f[S_WPROPI]
+    y[Y_DIAMP] = f[S_DIAMP1]
+    t = f[S_TIME]
+    t_start = t
+    t_ev = t
+    evn = ev_number[0]
+    _reset_channels(f, ev_reset, 0, t)
+    derivs(t, y, f, ti, pool, t_ev, evn, LEVEL_OUTPUTS, o, k1)
+    range_frame(f, o)
+    derivs(t, y, f, ti, pool, t_ev, evn, LEVEL_FULL, o, k1)
+    ev_state[0] = EV_FIRED
+    ev_time[0] = t
+    rec, nrec = _push(rec, nrec, o)
+    ev_row[0] = 0
+
+    status = ST_OK if ev_final[0] == 1 else ST_RUNNING
+    cur_p = 0
+    next_p = _next_primary(ev_kind, 0)
+    sec = _secondary_after(ev_kind, 0, next_p)
+    pinc = f[S_PINC]
+    kp = 1
+    t_print = t_start + pinc
+    nsteps = 0
+    ncalls = 0
+    k1_ok = True  # k1 and o (to the level the armed criteria need) describe (t, y)
+    forced = -1  # an event whose crossing the last step landed on
+
+    while status == ST_RUNNING:
+        # --- events due now, fired one at a time (each may arm the next)
+        while True:
+            if not k1_ok:
+                derivs(t, y, f, ti, pool, t_ev, evn, LEVEL_OUTPUTS, o, k1)
+                k1_ok = True
+            due = forced
+            forced = -1
+            for cand in (sec, next_p):
+                if cand < 0 or due >= 0:
+                    continue
+                code = ev_crit[cand]
+                value = values[ev_vcol[cand]]
+                if _is_time(code):
+                    now = t - t_ev if code == O_TDURP else t
+                    if now >= value - 1e-9:
+                        due = cand
+                else:
+                    if _level(code) == LEVEL_FULL:
+                        cval = _crit(code, t, y, f, ti, pool, t_ev, evn, o, w[7])
+                        derivs(t, y, f, ti, pool, t_ev, evn, LEVEL_OUTPUTS, o, k1)
+                    else:
+                        cval = o[code]
+                    if abs(cval - value) <= 1e-9 * max(1.0, abs(value)):
+                        due = cand
+            if due < 0:
+                break
+            _apply(due, values, asg_ptr, asg_slot, asg_op, asg_vcol, tas_ptr, tas_role,
+                   tas_tid, f, ti, y, True)  # fmt: skip
+            _reset_channels(f, ev_reset, due, t)
+            t_ev = t
+            evn = ev_number[due]
+            ev_state[due] = EV_FIRED
+            ev_time[due] = t
+            if ev_kind[due] == 0:
+                for e in range(cur_p + 1, due):
+                    if ev_state[e] == EV_NOT_REACHED:
+                        ev_state[e] = EV_SKIPPED
+                cur_p = due
+                next_p = _next_primary(ev_kind, due)
+            sec = _secondary_after(ev_kind, due, next_p)
+            if f[S_PINC] != pinc:
+                pinc = f[S_PINC]
+                if pinc > 0.0:
+                    kp = int(math.floor((t - t_start) / pinc + 1e-9)) + 1
+                    t_print = t_start + kp * pinc
+            derivs(t, y, f, ti, pool, t_ev, evn, LEVEL_FULL, o, k1)
+            rec, nrec = _push(rec, nrec, o)
+            ev_row[due] = nrec - 1
+            if ev_final[due] == 1:
+                status = ST_OK
+                break
+        if status != ST_RUNNING:
+            break
+        maxtim = f[S_MAXTIM]
+        if t >= maxtim - 1e-12:
+            status = ST_MAXTIM
+            break
+        if nsteps >= MAX_STEPS:
+            status = ST_STEPS
+            break
+
+        # --- monitors at the step start (o is valid at (t, y))
+        lvl = LEVEL_STAGE
+        g_sec = 0.0
+        g_pri = 0.0
+        for cand in (sec, next_p):
+            if cand >= 0 and not _is_time(ev_crit[cand]):
+                code = ev_crit[cand]
+                lvl = max(lvl, min(_level(code), LEVEL_OUTPUTS))
+                if _level(code) == LEVEL_FULL:
+                    cval = _crit(code, t, y, f, ti, pool, t_ev, evn, o, w[7])
+                    derivs(t, y, f, ti, pool, t_ev, evn, LEVEL_OUTPUTS, o, k1)
+                else:
+                    cval = o[code]
+                if cand == sec:
+                    g_sec = cval - values[ev_vcol[cand]]
+                else:
+                    g_pri = cval - values[ev_vcol[cand]]
+        alt0 = o[O_GDALT]
+        wprop0 = o[O_WPROP]
+        burning = f[S_IENG] == 1.0 and f[S_IWPF] == 1.0 and f[S_CUTOFF] == 0.0
+        if burning and wprop0 <= 0.0:
+            f[S_CUTOFF] = 1.0
+            misc[3] = t
+            derivs(t, y, f, ti, pool, t_ev, evn, LEVEL_FULL, o, k1)
+            rec, nrec = _push(rec, nrec, o)
+            k1_ok = False
+            continue
+
+        # --- step length: dt, shortened to land on output times, maxtim and time events
+        h = f[S_DT]
+        t_end = t + h
+        if pinc > 0.0 and t_print - t < h:
+            h = t_print - t
+            t_end = t_print
+        if maxtim - t < h:
+            h = maxtim - t
+            t_end = maxtim
+        for cand in (sec, next_p):
+            if cand >= 0 and _is_time(ev_crit[cand]):
+                value = values[ev_vcol[cand]]
+                tf = t_ev + value if ev_crit[cand] == O_TDURP else value
+                if tf - t < h:
+                    h = tf - t
+                    t_end = tf
+        if h < 0.0:
+            h = 0.0
+            t_end = t
+        _rk4(t, y, h, k1, f, ti, pool, t_ev, evn, o, w, ynew)
+        ncalls += 1
+        finite = True
+        for i in range(NY):
+            if not math.isfinite(ynew[i]):
+                finite = False
+        if not finite:
+            status = ST_NAN
+            break
+        derivs(t_end, ynew, f, ti, pool, t_ev, evn, lvl, o, k1new)
+        for i in range(NOUT):
+            o_end[i] = o[i]
+
+        # --- crossings during the step, earliest first (ties: priority order)
+        best_h = h + 1.0
+        best_kind = -1
+        for kind in range(6):
+            code = O_GDALT
+            value = 0.0
+            g0 = 0.0
+            if kind == _K_SEC or kind == _K_PRI:
+                cand = sec if kind == _K_SEC else next_p
+                if cand < 0 or _is_time(ev_crit[cand]):
+                    continue
+                code = ev_crit[cand]
+                value = values[ev_vcol[cand]]
+                g0 = g_sec if kind == _K_SEC else g_pri
+                if _level(code) == LEVEL_FULL:
+                    g1 = _crit(code, t_end, ynew, f, ti, pool, t_ev, evn, o, w[7]) - value
+                else:
+                    g1 = o_end[code] - value
+                if not ((g0 < 0.0 and g1 >= 0.0) or (g0 > 0.0 and g1 <= 0.0)):
+                    continue
+            else:
+                if kind == _K_CUT:
+                    if not burning:
+                        continue
+                    code = O_WPROP
+                    g0 = wprop0
+                elif kind == _K_IMPACT:
+                    value = f[S_ALTREF]
+                elif kind == _K_ALTMIN:
+                    value = f[S_ALTMIN]
+                else:
+                    value = f[S_ALTMAX]
+                if kind != _K_CUT:
+                    g0 = alt0 - value
+                g1 = o_end[code] - value
+                if kind == _K_ALTMAX:
+                    if not (g0 < 0.0 and g1 >= 0.0):
+                        continue
+                elif kind == _K_IMPACT:
+                    if not (g0 > -1e-6 and g1 < 0.0 and g1 < g0):
+                        continue
+                elif not (g0 > 0.0 and g1 <= 0.0):
+                    continue
+            if kind == _K_IMPACT and g0 <= 0.0:
+                hc = 0.0
+            else:
+                hc = _root(code, value, t, y, h, g0, g1, k1, f, ti, pool, t_ev, evn, o, w)
+            if hc < best_h - 1e-12:
+                best_h = hc
+                best_kind = kind
+
+        nsteps += 1
+        if best_kind < 0:
+            for i in range(NY):
+                y[i] = ynew[i]
+                k1[i] = k1new[i]
+            for i in range(NOUT):
+                o[i] = o_end[i]
+            t = t_end
+            k1_ok = True
+            if pinc > 0.0 and t >= t_print - 1e-9:
+                if record:
+                    derivs(t, y, f, ti, pool, t_ev, evn, LEVEL_FULL, o, k1)
+                    rec, nrec = _push(rec, nrec, o)
+                kp += 1
+                t_print = t_start + kp * pinc
+            continue
+
+        # land on the crossing
+        if best_h > 0.0:
+            _rk4(t, y, best_h, k1, f, ti, pool, t_ev, evn, o, w, ynew)
+            ncalls += 1
+            for i in range(NY):
+                y[i] = ynew[i]
+            t = t + best_h
+        k1_ok = False
+        if best_kind == _K_CUT:
+            f[S_CUTOFF] = 1.0
+            y[Y_WPROP] = max(y[Y_WPROP], 0.0)
+            misc[3] = t
+            derivs(t, y, f, ti, pool, t_ev, evn, LEVEL_FULL, o, k1)
+            rec, nrec = _push(rec, nrec, o)
+        elif best_kind == _K_IMPACT:
+            status = ST_IMPACT
+        elif best_kind == _K_ALTMIN:
+            status = ST_ALTMIN
+        elif best_kind == _K_ALTMAX:
+            status = ST_ALTMAX
+        elif best_kind == _K_SEC:
+            forced = sec
+        else:
+            forced = next_p
+
+    # --- final state
+    derivs(t, y, f, ti, pool, t_ev, evn, LEVEL_FULL, o, k1)
+    for i in range(NOUT):
+        final[i] = o[i]
+    if status != ST_OK:
+        rec, nrec = _push(rec, nrec, o)
+    misc[0] = status
+    misc[1] = nsteps
+    misc[2] = ncalls
+    misc[4] = f[S_LONREF]
+    misc[5] = f[S_LATREF]
+    misc[6] = f[S_ALTREF]
+    misc[7] = f[S_RE]
+    misc[8] = f[S_RP]
+    return rec, nrec
+
+
+@njit(cache=True)
+def fly_many(
+    ev_kind, ev_crit, ev_vcol, ev_final, ev_number, ev_reset,
+    asg_ptr, asg_slot, asg_op, asg_vcol, tas_ptr, tas_role, tas_tid, hdr, pool, s0,
+    values, record, ev_state, ev_time, ev_row, final, misc,
+):  # fmt: skip
+    """Fly every row of ``values``; returns ``(records, offsets)``: trajectory ``i``'s
+    records are ``records[offsets[i]:offsets[i + 1]]``."""
+    n = values.shape[0]
+    flat = np.empty((1024, NOUT))
+    total = 0
+    offsets = np.zeros(n + 1, np.int64)
+    for i in range(n):
+        rec, nrec = fly_one(
+            ev_kind, ev_crit, ev_vcol, ev_final, ev_number, ev_reset,
+            asg_ptr, asg_slot, asg_op, asg_vcol, tas_ptr, tas_role, tas_tid, hdr, pool, s0,
+            values[i], record, ev_state[i], ev_time[i], ev_row[i], final[i], misc[i],
+        )  # fmt: skip
+        if total + nrec > flat.shape[0]:
+            cap = flat.shape[0]
+            while total + nrec > cap:
+                cap *= 2
+            bigger = np.empty((cap, NOUT))
+            bigger[:total] = flat[:total]
+            flat = bigger
+        flat[total : total + nrec] = rec[:nrec]
+        total += nrec
+        offsets[i + 1] = total
+    return flat[:total].copy(), offsets

@@ -1,0 +1,155 @@
+"""Index layout shared by the compiler (:mod:`.program`) and the numeric kernel.
+
+The kernel works on flat float arrays; these module-level integers name their slots (numba
+treats them as compile-time constants).
+
+- the **state** ``y``: planet-fixed position and planet-relative velocity, mass,
+  propellant weight, parachute diameter;
+- the **settings** ``s``: every deck input the engine reads (planet, initial state, phase
+  inputs, polynomial coefficients), overwritten by each event's assignments;
+- the **outputs** ``o``: every variable an event criterion or the trajectory record may
+  name (:data:`OUTPUT_NAMES`);
+- table **roles**: which table (``cdt``, ``prest``, ...) is in force.
+"""
+
+from __future__ import annotations
+
+# --- state vector -------------------------------------------------------------------------
+Y_X, Y_Y, Y_Z, Y_VX, Y_VY, Y_VZ, Y_MASS, Y_WPROP, Y_DIAMP = range(9)
+NY = 9
+
+# --- outputs ------------------------------------------------------------------------------
+OUTPUT_NAMES: tuple[str, ...] = (
+    "time", "tdurp", "event", "gdalt", "gdlat", "long", "velr", "azvelr", "gammar",
+    "ur", "vr", "wr", "wprop", "weight", "thrust", "eta", "bnkang", "alpha", "beta",
+    "diamp1", "cd", "cl", "q", "mach", "rho", "pres", "atem", "uw", "vw",
+    "downrange", "crossrange", "xi", "yi", "zi", "vxi", "vyi", "vzi", "cdp1",
+)  # fmt: skip
+(
+    O_TIME, O_TDURP, O_EVENT, O_GDALT, O_GDLAT, O_LONG, O_VELR, O_AZVELR, O_GAMMAR,
+    O_UR, O_VR, O_WR, O_WPROP, O_WEIGHT, O_THRUST, O_ETA, O_BNKANG, O_ALPHA, O_BETA,
+    O_DIAMP1, O_CD, O_CL, O_Q, O_MACH, O_RHO, O_PRES, O_ATEM, O_UW, O_VW,
+    O_DOWNRANGE, O_CROSSRANGE, O_XI, O_YI, O_ZI, O_VXI, O_VYI, O_VZI, O_CDP1,
+) = range(38)  # fmt: skip
+NOUT = len(OUTPUT_NAMES)
+
+#: Units of the outputs (degrees for angles), for reports and file metadata.
+OUTPUT_UNITS: dict[str, str] = {
+    "time": "s", "tdurp": "s", "event": "-", "gdalt": "m", "gdlat": "deg", "long": "deg",
+    "velr": "m/s", "azvelr": "deg", "gammar": "deg", "ur": "m/s", "vr": "m/s", "wr": "m/s",
+    "wprop": "N", "weight": "N", "thrust": "N", "eta": "-", "bnkang": "deg", "alpha": "deg",
+    "beta": "deg", "diamp1": "m", "cd": "-", "cl": "-", "q": "Pa", "mach": "-",
+    "rho": "kg/m^3", "pres": "Pa", "atem": "K", "uw": "m/s", "vw": "m/s", "downrange": "m",
+    "crossrange": "m", "xi": "m", "yi": "m", "zi": "m", "vxi": "m/s", "vyi": "m/s",
+    "vzi": "m/s", "cdp1": "-",
+}  # fmt: skip
+
+#: Criterion aliases: POST names that mean the same output.
+OUTPUT_ALIASES: dict[str, str] = {"dynp": "q"}
+
+#: Outputs known before the atmosphere is evaluated (usable by prest/atemt/denkt tables).
+STAGE_KINEMATIC = frozenset(
+    {"time", "tdurp", "event", "gdalt", "gdlat", "long", "velr", "azvelr", "gammar", "ur",
+     "vr", "wr", "wprop", "weight", "diamp1", "bnkang", "alpha", "beta", "eta"}
+)  # fmt: skip
+#: Outputs known once the atmosphere and winds are evaluated (aero and engine tables).
+STAGE_AIR = STAGE_KINEMATIC | {"rho", "pres", "atem", "uw", "vw", "q", "mach"}
+
+# --- settings -----------------------------------------------------------------------------
+SETTING_NAMES: tuple[str, ...] = (
+    # planet and models (first event only)
+    "re", "rp", "mu", "omega", "go", "j2", "j3", "j4", "j5", "j6", "j7", "j8",
+    "npc3", "npc4", "npc16", "atmos", "gasr", "gasgam", "atmrho0", "atmhs", "atmtem",
+    "lonref", "latrefgd", "altref",
+    # initial state (first event only)
+    "gdalt", "gdlat", "long", "velr", "azvelr", "gammar", "time",
+    "xi", "yi", "zi", "vxi", "vyi", "vzi", "wgtsg", "wjett", "wpropi", "diamp1",
+    # phase inputs
+    "dt", "pinc", "maxtim", "altmin", "altmax", "sref", "cdm", "clm", "denkm", "vwum",
+    "vwvm", "parif1", "drgpk1", "npc32", "iengmf1", "iwpf1", "ispv1",
+    "alppc1", "alppc2", "alppc3", "alppc4", "betpc1", "betpc2", "betpc3", "betpc4",
+    "bnkpc1", "bnkpc2", "bnkpc3", "bnkpc4", "etapc1", "etapc2", "etapc3", "etapc4",
+    "parrho",
+    # internal: 1 once the propellant has run out; 1 if a table reads an angle output
+    "cutoff", "needang",
+)  # fmt: skip
+S: dict[str, int] = {name: i for i, name in enumerate(SETTING_NAMES)}
+NS = len(SETTING_NAMES)
+
+S_RE, S_RP, S_MU, S_OMEGA, S_GO = S["re"], S["rp"], S["mu"], S["omega"], S["go"]
+S_J2 = S["j2"]  # J2..J8 are consecutive
+S_NPC3, S_NPC4, S_NPC16, S_ATMOS = S["npc3"], S["npc4"], S["npc16"], S["atmos"]
+S_GASR, S_GASGAM, S_RHO0, S_HS, S_TEM = (
+    S["gasr"], S["gasgam"], S["atmrho0"], S["atmhs"], S["atmtem"],
+)  # fmt: skip
+S_LONREF, S_LATREF, S_ALTREF = S["lonref"], S["latrefgd"], S["altref"]
+S_GDALT, S_GDLAT, S_LONG, S_VELR, S_AZVELR, S_GAMMAR, S_TIME = (
+    S["gdalt"], S["gdlat"], S["long"], S["velr"], S["azvelr"], S["gammar"], S["time"],
+)  # fmt: skip
+S_XI = S["xi"]  # xi, yi, zi, vxi, vyi, vzi are consecutive
+S_WGTSG, S_WJETT, S_WPROPI, S_DIAMP1 = S["wgtsg"], S["wjett"], S["wpropi"], S["diamp1"]
+S_DT, S_PINC, S_MAXTIM, S_ALTMIN, S_ALTMAX = (
+    S["dt"], S["pinc"], S["maxtim"], S["altmin"], S["altmax"],
+)  # fmt: skip
+S_SREF, S_CDM, S_CLM, S_DENKM, S_VWUM, S_VWVM = (
+    S["sref"], S["cdm"], S["clm"], S["denkm"], S["vwum"], S["vwvm"],
+)  # fmt: skip
+S_PARIF, S_DRGPK, S_NPC32 = S["parif1"], S["drgpk1"], S["npc32"]
+S_IENG, S_IWPF, S_ISPV = S["iengmf1"], S["iwpf1"], S["ispv1"]
+S_ALPPC, S_BETPC, S_BNKPC, S_ETAPC = S["alppc1"], S["betpc1"], S["bnkpc1"], S["etapc1"]
+S_CUTOFF, S_NEEDANG, S_PARRHO = S["cutoff"], S["needang"], S["parrho"]
+
+#: The first slot of each steering channel's four coefficients, in channel order.
+CHANNEL_SLOTS = (S_ALPPC, S_BETPC, S_BNKPC, S_ETAPC)
+CH_ALPHA, CH_BETA, CH_BANK, CH_ETA = range(4)
+NCH = 4
+
+# atmosphere model codes (settings slot "atmos")
+ATM_NONE, ATM_TABLES, ATM_GLENN, ATM_EXPONENTIAL = range(4)
+ATMOS_CODES = {"none": ATM_NONE, "tables": ATM_TABLES, "glenn": ATM_GLENN,
+               "exponential": ATM_EXPONENTIAL}  # fmt: skip
+
+# assignment operations: besides setting the slot, what an event does to the state
+OP_SET, OP_SET_WEIGHT, OP_SUB_WEIGHT, OP_SET_WPROP, OP_SET_DIAMP = range(5)
+
+# --- the kernel's packed float array F: settings, then J_n by degree, steering laws, range frame
+F_JN = NS  # F[F_JN + n] = J_n, n = 0..8
+F_G = F_JN + 9  # F[F_G + 5 ch + j]: coefficient j (0..3) of channel ch; j = 4: time origin
+F_FRAME = F_G + 5 * NCH  # 12 floats: initial position, heading, right normal, target s, c, R
+NF = F_FRAME + 12
+
+# derivative evaluation levels: RK4 stages, criteria / monitors, full records
+LEVEL_STAGE, LEVEL_OUTPUTS, LEVEL_FULL = 0, 1, 2
+#: Outputs computed only from LEVEL_OUTPUTS up (or when a table needs them).
+ANGLE_OUTPUTS = frozenset({"gdlat", "long", "azvelr", "gammar"})
+
+# --- tables -------------------------------------------------------------------------------
+TABLE_ROLES: tuple[str, ...] = (
+    "cdt", "clt", "cdp1t", "prest", "atemt", "denkt", "vwut", "vwvt",
+    "tvc1t", "ae1t", "pi1t", "yi1t",
+)  # fmt: skip
+R_CDT, R_CLT, R_CDP1T, R_PREST, R_ATEMT, R_DENKT, R_VWUT, R_VWVT = range(8)
+R_TVC1T, R_AE1T, R_PI1T, R_YI1T = range(8, 12)
+NROLE = len(TABLE_ROLES)
+#: Value of a role with no table: drag/lift/thrust/gimbal 0, density multiplier 1.
+ROLE_DEFAULTS = (0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+ROLE_STAGE = {
+    "prest": STAGE_KINEMATIC, "atemt": STAGE_KINEMATIC, "denkt": STAGE_KINEMATIC,
+    "vwut": STAGE_KINEMATIC | {"rho", "pres", "atem"},
+    "vwvt": STAGE_KINEMATIC | {"rho", "pres", "atem"},
+}  # fmt: skip
+# table header columns (offsets index the table pool)
+H_NDIM, H_XVAR, H_YVAR, H_XOFF, H_NX, H_YOFF, H_NY, H_VOFF = range(8)
+NH = 8
+# the kernel's packed int array: the table id in force per role, then the headers row by row
+T_HDR = NROLE
+
+# --- results ------------------------------------------------------------------------------
+ST_RUNNING, ST_OK, ST_NAN, ST_IMPACT, ST_MAXTIM, ST_ALTMIN, ST_ALTMAX, ST_STEPS = range(-1, 7)
+STATUS_NAMES = {
+    ST_OK: "ok", ST_NAN: "nan", ST_IMPACT: "impact", ST_MAXTIM: "maxtim",
+    ST_ALTMIN: "altmin", ST_ALTMAX: "altmax", ST_STEPS: "steps",
+}  # fmt: skip
+EV_NOT_REACHED, EV_FIRED, EV_SKIPPED = 0, 1, 2
+#: Safety limit on integration steps per trajectory.
+MAX_STEPS = 5_000_000

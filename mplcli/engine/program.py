@@ -1,0 +1,499 @@
+"""Compile a :class:`~mplcli.deck.Deck` into an immutable flight program.
+
+A :class:`FlightProgram` separates a deck into
+
+- its **structure**: the events (number, kind, criterion, end flags), which settings each
+  event assigns, which tables it installs, when a steering channel is re-set, and the
+  table pool; and
+- its **values**: one float per numeric input of every event (criterion values included),
+  keyed by ``(event_number, name, index)``; ``index`` is ``None`` for scalars and the
+  1-based element for arrays (``(30.0, "bnkpc", 1)``), ``"value"`` names an event's
+  criterion value (``(25.0, "value", None)``).
+
+Batch mode flies one structure with many value rows. Decks that differ only in numbers
+compile to the same structure (:attr:`FlightProgram.structure_digest`).
+
+**Steering channels** (``alpha``, ``beta``, ``bnkang``: ``alppc``, ``betpc``, ``bnkpc``;
+throttle ``eta``: ``etapc``). Coefficients persist from event to event like every input.
+At each event a channel is *re-set* (its polynomial restarts in ``tdurp`` from this event
+with the coefficients now held) when the event sets its flag ``iguid(6)``, ``iguid(7)`` or
+``iguid(8)`` to 1, or sets any of its coefficients without setting the flag to 0.
+Otherwise the channel is *carried over*: the same polynomial keeps running on its old time
+origin, so the angle is continuous. The throttle has no flag: it is re-set when an event
+sets an ``etapc`` coefficient.
+"""
+
+from __future__ import annotations
+
+import hashlib
+from collections.abc import Mapping
+from dataclasses import dataclass, field, replace
+from types import MappingProxyType
+
+import numpy as np
+
+from mplcli.deck.model import Deck, Event, Table
+from mplcli.deck.registry import VARIABLES
+from mplcli.engine import layout as L
+from mplcli.errors import MplcliError
+
+Key = tuple[float, str, "int | None"]
+
+_FIRST_ONLY_SCALARS = {
+    "re", "rp", "mu", "omega", "go", "j2", "j3", "j4", "j5", "j6", "j7", "j8",
+    "lonref", "latrefgd", "altref", "gdalt", "gdlat", "long", "velr", "azvelr", "gammar",
+    "time", "xi", "yi", "zi", "vxi", "vyi", "vzi", "gasr", "gasgam", "atmrho0", "atmhs",
+    "atmtem",
+}  # fmt: skip
+_PHASE_SCALARS = {"dt", "pinc", "maxtim", "altmin", "altmax", "sref", "parrho"}
+_STATE_OPS = {"wgtsg": L.OP_SET_WEIGHT, "wjett": L.OP_SUB_WEIGHT, "wpropi": L.OP_SET_WPROP}
+_MULTIPLIERS = {"vwum", "vwvm", "cdm", "clm", "denkm"}
+_COEFFS = {"alppc": L.CH_ALPHA, "betpc": L.CH_BETA, "bnkpc": L.CH_BANK, "etapc": L.CH_ETA}
+#: Inputs accepted for compatibility with POST decks but not used by the engine.
+INFORMATIONAL = frozenset(
+    {"title", "ioflag", "ipro", "maxitr", "opt", "srchm", "dltmax", "dltmin", "kstpmx",
+     "npinc", "rn", "mre", "neng", "npvl", "prnc", "prnca", "prnt", "atmosk", "idrgp",
+     "iengt", "endphs", "endprb", "endjob", "event", "critr", "value", "fesn"}
+)  # fmt: skip
+_NPC_USED = {2, 3, 4, 5, 16, 32}
+
+
+def _default_settings() -> np.ndarray:
+    s0 = np.zeros(L.NS)
+    for name, slot in L.S.items():
+        var = VARIABLES.get(name)
+        if var is not None and isinstance(var.default, (int, float)):
+            s0[slot] = float(var.default)
+    for name in ("parif1", "drgpk1", "iengmf1", "iwpf1", "ispv1", "diamp1"):
+        var = VARIABLES[name[:-1]]
+        s0[L.S[name]] = float(var.default) if isinstance(var.default, (int, float)) else 0.0
+    for name in ("cdm", "clm", "denkm", "vwum", "vwvm"):
+        s0[L.S[name]] = 1.0
+    for ch_slot in L.CHANNEL_SLOTS:
+        for j in range(4):
+            s0[ch_slot + j] = 0.0
+    s0[L.S_ETAPC] = 1.0  # registry: etapc default 1 (full throttle) for c1, 0 for c2..c4
+    s0[L.S["npc3"]] = 4.0
+    s0[L.S["npc4"]] = 2.0
+    s0[L.S["npc16"]] = 0.0
+    s0[L.S["npc32"]] = 0.0
+    s0[L.S_CUTOFF] = 0.0
+    s0[L.S_WJETT] = 0.0
+    return s0
+
+
+@dataclass(frozen=True)
+class EventInfo:
+    """What the program knows about one event (for reports)."""
+
+    number: float
+    label: str
+    kind: int
+    criterion: str | None
+    value: float | None
+    final: bool
+
+
+@dataclass(frozen=True, eq=False)
+class FlightProgram:
+    """A compiled deck: structure arrays for the kernel plus the baseline values.
+
+    Build with :func:`compile_deck`; never mutate ``arrays`` or ``values``.
+    """
+
+    deck_path: str
+    deck_sha256: str
+    events: tuple[EventInfo, ...]
+    keys: tuple[Key, ...]
+    values: np.ndarray
+    arrays: Mapping[str, np.ndarray]
+    structure_digest: str
+    ignored: tuple[str, ...] = ()
+    column: Mapping[Key, int] = field(default_factory=lambda: MappingProxyType({}))
+
+    def value(self, key: Key | str) -> float:
+        """The baseline value of one key (see :func:`parse_key` for the string form)."""
+        return float(self.values[self.column_of(key)])
+
+    def column_of(self, key: Key | str) -> int:
+        """The values column of ``key``; :class:`MplcliError` if the deck does not set it."""
+        k = parse_key(key, self.events[0].number) if isinstance(key, str) else _norm(key)
+        if k not in self.column:
+            ev_keys = [self_key for self_key in self.keys if self_key[0] == k[0]]
+            hint = ", ".join(format_key(x) for x in ev_keys[:12]) or "none"
+            raise MplcliError(
+                f"{self.deck_path}: {format_key(k)} is not a numeric input the deck sets "
+                f"(event {k[0]:g} sets: {hint}); add it to the deck to vary it"
+            )
+        return self.column[k]
+
+
+def _norm(key: Key) -> Key:
+    number, name, index = key
+    return (float(number), str(name).lower(), None if index is None else int(index))
+
+
+def format_key(key: Key) -> str:
+    """``bnkpc(1)@30`` style text for a key."""
+    number, name, index = key
+    text = name if index is None else f"{name}({index})"
+    return f"{text}@{number:g}"
+
+
+def parse_key(text: str, first_event: float) -> Key:
+    """Parse ``name``, ``name(i)``, ``name@N``, ``name(i)@N`` or ``value@N`` into a key."""
+    raw = text.strip().lower()
+    number = first_event
+    if "@" in raw:
+        raw, _, ev = raw.partition("@")
+        try:
+            number = float(ev)
+        except ValueError:
+            raise MplcliError(f"key {text!r}: {ev!r} is not an event number") from None
+    index: int | None = None
+    if "(" in raw:
+        name, _, rest = raw.partition("(")
+        try:
+            index = int(rest.rstrip(")").strip())
+        except ValueError:
+            raise MplcliError(f"key {text!r}: expected name(i) with an integer i") from None
+    else:
+        name = raw
+    return (number, name.strip(), index)
+
+
+class _Compiler:
+    def __init__(self, deck: Deck) -> None:
+        self.deck = deck
+        self.s0 = _default_settings()
+        self.keys: list[Key] = []
+        self.values: list[float] = []
+        self.asg: list[list[tuple[int, int, int]]] = []
+        self.tas: list[list[tuple[int, int]]] = []
+        self.hdr: list[list[int]] = []
+        self.px: list[float] = []
+        self.pv: list[float] = []
+        self.table_ids: dict[tuple, int] = {}
+        self.ignored: set[str] = set()
+        self.atmos: str = ""
+        self.npc5: int = 0
+
+    def fail(self, event: Event, message: str) -> MplcliError:
+        where = f"{self.deck.path}: event {event.label}"
+        return MplcliError(f"{where}: {message}")
+
+    def column(self, key: Key, value: float) -> int:
+        self.keys.append(key)
+        self.values.append(float(value))
+        return len(self.values) - 1
+
+    # --- inputs ----------------------------------------------------------------------
+    def inputs(self, e: int, event: Event, inputs: Mapping) -> list[tuple[int, int, int]]:
+        out: list[tuple[int, int, int]] = []
+        first = e == 0
+        for name, val in inputs.items():
+            items = list(val.items()) if isinstance(val, Mapping) else [(None, val)]
+            for index, v in items:
+                target = self.target(event, first, name, index, v)
+                if target is None:
+                    continue
+                slot, op = target
+                col = self.column((event.number, name, index), float(v))
+                out.append((slot, op, col))
+        return out
+
+    def target(self, ev: Event, first: bool, name: str, index: int | None, v: object):
+        if name in INFORMATIONAL:
+            if name not in {"event", "critr", "value", "endphs", "endprb", "endjob", "fesn"}:
+                self.ignored.add(name)
+            return None
+        if name == "atmos":
+            if not first:
+                raise self.fail(
+                    ev, "atmos (the atmosphere model) can only be set at the first event"
+                )
+            text = str(v).strip().lower()
+            if text and text not in L.ATMOS_CODES:
+                raise self.fail(ev, f"atmos = {v!r}: expected one of {', '.join(L.ATMOS_CODES)}")
+            self.atmos = text
+            return None
+        if isinstance(v, str):
+            self.ignored.add(name)
+            return None
+        if name in _FIRST_ONLY_SCALARS:
+            if not first:
+                raise self.fail(
+                    ev,
+                    f"{name} can only be set at the first event (planet, target and initial state)",
+                )
+            return L.S[name], L.OP_SET
+        if name in _PHASE_SCALARS:
+            return L.S[name], L.OP_SET
+        if name in _STATE_OPS:
+            return L.S[name], _STATE_OPS[name]
+        if name in _COEFFS:
+            return L.CHANNEL_SLOTS[_COEFFS[name]] + int(index or 1) - 1, L.OP_SET
+        if name == "npc":
+            return self.npc(ev, first, int(index or 1), v)
+        if name == "iguid":
+            if index == 1 and v != 0:
+                raise self.fail(ev, f"iguid(1) = {v}: only aero-angle guidance (0) is supported")
+            return None
+        if name in ("diamp", "parif", "drgpk", "iengmf", "iwpf", "ispv", "iwdf"):
+            return self.per_engine(ev, name, int(index or 1), v)
+        self.ignored.add(name if index is None else f"{name}({index})")
+        return None
+
+    def npc(self, ev: Event, first: bool, k: int, v: object):
+        iv = int(v)  # type: ignore[call-overload]
+        if k not in _NPC_USED:
+            self.ignored.add(f"npc({k})")
+            return None
+        if k == 32:
+            return L.S["npc32"], L.OP_SET
+        if not first:
+            raise self.fail(ev, f"npc({k}) can only be set at the first event")
+        allowed = {2: {0, 1}, 3: {0, 1, 4}, 4: {0, 1, 2}, 5: {0, 6}, 16: {0, 1, 2}}[k]
+        if iv not in allowed:
+            what = {
+                2: "integration method (1: RK4)",
+                3: "velocity input (4 or 0)",
+                4: "position input (2 or 0)",
+                5: "atmosphere (6: tables, 0: none; or set atmos = 'glenn' / 'exponential')",
+                16: "gravity (0/2 oblate, 1 spherical)",
+            }
+            raise self.fail(ev, f"npc({k}) = {iv} is not supported: {what[k]}")
+        if k == 5:
+            self.npc5 = iv
+            return None
+        if k == 2:
+            return None
+        return L.S[f"npc{k}"], L.OP_SET
+
+    def per_engine(self, ev: Event, name: str, k: int, v: object):
+        fv = float(v)  # type: ignore[arg-type]
+        if name == "iwdf":
+            if k == 1 and int(fv) != 2:
+                raise self.fail(
+                    ev,
+                    f"iwdf(1) = {fv:g}: only iwdf = 2 (flow = vacuum thrust / ispv) is supported",
+                )
+            return None
+        if k != 1:
+            if name in ("diamp", "iengmf") and fv != 0.0:
+                what = "parachute" if name == "diamp" else "engine"
+                raise self.fail(ev, f"{name}({k}) = {fv:g}: only {what} 1 is modelled")
+            return None
+        if name == "diamp":
+            return L.S_DIAMP1, L.OP_SET_DIAMP
+        return L.S[f"{name}1"], L.OP_SET
+
+    # --- tables ----------------------------------------------------------------------
+    def table(self, ev: Event, table: Table) -> tuple[int, int]:
+        role = table.name.lower()
+        if role not in L.TABLE_ROLES:
+            raise self.fail(
+                ev,
+                f"table {table.name!r} is not used by the engine "
+                f"(known: {', '.join(L.TABLE_ROLES)})",
+            )
+        allowed = L.ROLE_STAGE.get(role, L.STAGE_AIR)
+        codes = []
+        for var in (table.x_var, table.y_var)[: table.ndim]:
+            name = L.OUTPUT_ALIASES.get(str(var).lower(), str(var).lower())
+            if name not in allowed:
+                raise self.fail(
+                    ev,
+                    f"table {role}: independent variable {var!r} cannot be "
+                    f"used here (allowed: {', '.join(sorted(allowed))})",
+                )
+            codes.append(L.OUTPUT_NAMES.index(name))
+            if name in L.ANGLE_OUTPUTS:
+                self.s0[L.S_NEEDANG] = 1.0
+        for axis in (table.x, table.y)[: table.ndim]:
+            if any(b <= a for a, b in zip(axis, axis[1:], strict=False)):
+                raise self.fail(ev, f"table {role}: breakpoints must increase: {axis}")
+        flat = (
+            [float(v) for v in table.values]
+            if table.ndim < 2
+            else [float(v) for row in table.values for v in row]
+        )
+        ident = (table.ndim, tuple(codes), tuple(table.x), tuple(table.y), tuple(flat))
+        if ident not in self.table_ids:
+            xoff = len(self.px)
+            self.px.extend(float(v) for v in table.x)
+            yoff = len(self.px)
+            self.px.extend(float(v) for v in table.y)
+            voff = len(self.pv)
+            self.pv.extend(flat)
+            xc = codes[0] if codes else 0
+            yc = codes[1] if len(codes) > 1 else 0
+            self.hdr.append([table.ndim, xc, yc, xoff, len(table.x), yoff, len(table.y), voff])
+            self.table_ids[ident] = len(self.hdr) - 1
+        return L.TABLE_ROLES.index(role), self.table_ids[ident]
+
+    def multipliers(self, ev: Event) -> list[tuple[int, int, int]]:
+        out = []
+        for name, v in ev.multipliers.items():
+            if name not in _MULTIPLIERS:
+                self.ignored.add(name)
+                continue
+            out.append((L.S[name], L.OP_SET, self.column((ev.number, name, None), float(v))))
+        return out
+
+    # --- the whole deck ------------------------------------------------------------------
+    def run(self) -> FlightProgram:
+        deck = self.deck
+        if not deck.events:
+            raise MplcliError(f"{deck.path}: the deck has no events")
+        n = len(deck.events)
+        kind = np.zeros(n, np.int64)
+        crit = np.full(n, -1, np.int64)
+        vcol = np.full(n, -1, np.int64)
+        final = np.zeros(n, np.int64)
+        number = np.zeros(n)
+        reset = np.zeros((n, L.NCH), np.int64)
+        first_inputs = dict(deck.search)
+        first_inputs.update(deck.events[0].inputs)
+        fesn = first_inputs.get("fesn")
+        infos = []
+        for e, ev in enumerate(deck.events):
+            kind[e] = 0 if ev.is_primary else 1
+            number[e] = ev.number
+            if e > 0:
+                name = str(ev.criterion or "").lower()
+                name = L.OUTPUT_ALIASES.get(name, name)
+                if name not in L.OUTPUT_NAMES:
+                    raise self.fail(
+                        ev,
+                        f"criterion {ev.criterion!r} is not an output the "
+                        f"engine computes (known: {', '.join(L.OUTPUT_NAMES)})",
+                    )
+                if ev.value is None:
+                    raise self.fail(ev, "the event has a criterion but no value")
+                crit[e] = L.OUTPUT_NAMES.index(name)
+                vcol[e] = self.column((ev.number, "value", None), float(ev.value))
+            is_final = (
+                ev.endprb
+                or ev.endjob
+                or (isinstance(fesn, (int, float)) and float(fesn) == ev.number)
+            )
+            final[e] = int(bool(is_final))
+            inputs = first_inputs if e == 0 else ev.inputs
+            self.asg.append(self.inputs(e, ev, inputs) + self.multipliers(ev))
+            self.tas.append([self.table(ev, t) for t in ev.tables.values()])
+            if e > 0:
+                reset[e] = _resets(ev)
+            infos.append(EventInfo(ev.number, ev.label, int(kind[e]),
+                                   None if e == 0 else L.OUTPUT_NAMES[crit[e]],
+                                   ev.value, bool(final[e])))  # fmt: skip
+        if not final.any():
+            final[-1] = 1
+            infos[-1] = replace(infos[-1], final=True)
+        atmos = self.atmos or ("tables" if self.npc5 == 6 else "none")
+        weight = first_inputs.get("wgtsg", 0.0)
+        if not isinstance(weight, (int, float)) or weight <= 0.0:
+            raise MplcliError(
+                f"{deck.path}: the first event must set wgtsg, the vehicle's "
+                "weight in newtons (mass = wgtsg / go)"
+            )
+        self.s0[L.S_ATMOS] = float(L.ATMOS_CODES[atmos])
+        if atmos == "tables":
+            installed = {L.TABLE_ROLES[r] for row in self.tas for r, _ in row}
+            missing = {"prest", "atemt"} - installed
+            if missing:
+                raise MplcliError(
+                    f"{deck.path}: the table atmosphere (npc(5) = 6) needs the "
+                    f"tables {', '.join(sorted(missing))}"
+                )
+        arrays = self.arrays(kind, crit, vcol, final, number, reset)
+        digest = _digest(arrays, self.keys)
+        keys = tuple(self.keys)
+        if len(set(keys)) != len(keys):
+            dup = next(k for k in keys if keys.count(k) > 1)
+            raise MplcliError(f"{deck.path}: {format_key(dup)} is set twice")
+        return FlightProgram(
+            deck_path=deck.path,
+            deck_sha256=deck.sha256,
+            events=tuple(infos),
+            keys=keys,
+            values=_frozen(np.array(self.values, dtype=float)),
+            arrays=MappingProxyType(arrays),
+            structure_digest=digest,
+            ignored=tuple(sorted(self.ignored)),
+            column=MappingProxyType({k: i for i, k in enumerate(keys)}),
+        )
+
+    def arrays(self, kind, crit, vcol, final, number, reset) -> dict[str, np.ndarray]:
+        def csr(rows: list[list[tuple]], width: int) -> tuple[np.ndarray, list[np.ndarray]]:
+            ptr = np.zeros(len(rows) + 1, np.int64)
+            flat: list[tuple] = []
+            for i, row in enumerate(rows):
+                flat.extend(row)
+                ptr[i + 1] = len(flat)
+            cols = [np.array([r[c] for r in flat], dtype=np.int64) for c in range(width)]
+            return ptr, cols
+
+        asg_ptr, (asg_slot, asg_op, asg_vcol) = csr(self.asg, 3)
+        tas_ptr, (tas_role, tas_tid) = csr(self.tas, 2)
+        hdr = np.array(self.hdr, dtype=np.int64).reshape(-1, L.NH)
+        hdr[:, L.H_VOFF] += len(self.px)  # one pool: breakpoints, then values
+        arrays = {
+            "ev_kind": kind, "ev_crit": crit, "ev_vcol": vcol, "ev_final": final,
+            "ev_number": number, "ev_reset": reset, "asg_ptr": asg_ptr, "asg_slot": asg_slot,
+            "asg_op": asg_op, "asg_vcol": asg_vcol, "tas_ptr": tas_ptr, "tas_role": tas_role,
+            "tas_tid": tas_tid, "hdr": hdr, "pool": np.array(self.px + self.pv, dtype=float),
+            "s0": self.s0,
+        }  # fmt: skip
+        return {k: _frozen(np.ascontiguousarray(v)) for k, v in arrays.items()}
+
+
+#: Order of the structure arrays in the kernel's signature.
+KERNEL_ARRAYS = (
+    "ev_kind", "ev_crit", "ev_vcol", "ev_final", "ev_number", "ev_reset",
+    "asg_ptr", "asg_slot", "asg_op", "asg_vcol", "tas_ptr", "tas_role", "tas_tid",
+    "hdr", "pool", "s0",
+)  # fmt: skip
+
+
+def _resets(ev: Event) -> list[int]:
+    """Per channel, 1 if ``ev`` re-sets the steering polynomial (see the module docstring)."""
+    iguid = ev.inputs.get("iguid", {})
+    flags = iguid if isinstance(iguid, Mapping) else {}
+    out = [0] * L.NCH
+    for name, ch in _COEFFS.items():
+        coef_set = name in ev.inputs
+        flag = None if ch == L.CH_ETA else flags.get(6 + ch)
+        if flag == 1:
+            out[ch] = 1
+        elif flag == 0:
+            out[ch] = 0
+        else:
+            out[ch] = int(coef_set)
+    return out
+
+
+def _frozen(a: np.ndarray) -> np.ndarray:
+    a.setflags(write=False)
+    return a
+
+
+def _digest(arrays: Mapping[str, np.ndarray], keys: list[Key]) -> str:
+    h = hashlib.sha256()
+    for name in KERNEL_ARRAYS:
+        h.update(name.encode())
+        h.update(np.ascontiguousarray(arrays[name]).tobytes())
+    h.update(repr(keys).encode())
+    return h.hexdigest()
+
+
+def compile_deck(deck: Deck) -> FlightProgram:
+    """Compile ``deck`` into a :class:`FlightProgram`.
+
+    Raises
+    ------
+    MplcliError
+        For inputs the engine cannot honour (unsupported flags, unknown criteria or tables,
+        planet or initial-state inputs after the first event), naming the event.
+    """
+    return _Compiler(deck).run()

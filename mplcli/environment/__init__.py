@@ -1,0 +1,13 @@
+"""Mars environment models as pure numeric functions (SI units, no I/O).
+
+- :mod:`mplcli.environment.interp`: linear interpolation in 1-D and 2-D tables, linearly
+  extrapolated past the table ends (the engine's table semantics).
+- :mod:`mplcli.environment.atmosphere`: the CO2 gas model (density and speed of sound from
+  pressure and temperature), NASA Glenn's simple Mars model, an exponential model.
+- :mod:`mplcli.environment.gravity`: zonal-harmonic gravity (J2..J8) of an oblate planet.
+- :mod:`mplcli.environment.winds`: wind from north/east profile tables times multipliers.
+
+Every function here is compiled with numba (``njit(cache=True)``) and takes and returns
+plain floats or numpy arrays, so the engine's kernel calls them directly. Setting the
+environment variable ``NUMBA_DISABLE_JIT=1`` runs the same code as plain Python.
+"""
