@@ -14,7 +14,7 @@ from mplcli.cli import cli
 from mplcli.engine import fly
 from mplcli.errors import MplcliError
 from mplcli.pipeline import handoff
-from mplcli.pipeline.dispersions import load_config, sample_cases
+from mplcli.pipeline.dispersions import DISPERSION_NAMES, load_config, sample_cases
 from mplcli.pipeline.entry import case_deck
 from mplcli.pipeline.frames import inertial_state, spherical_velocity
 from mplcli.pipeline.reduce import reduce_hull
@@ -33,11 +33,19 @@ def config():
     return load_config()
 
 
-def test_first_50_bundled_cases_regenerate_exactly(bundled, config):
+def test_first_50_bundled_cases_regenerate(bundled, config):
+    """The dispersed inputs must match bit for bit (pure numpy PCG64 streams); the flown
+    states to 1e-9 relative, which any real change to the engine or the deck exceeds by
+    orders of magnitude while last-bit differences of compiled code across CPUs do not."""
     fresh = handoff.run(config.with_run(cases=50), chunk=17)
     assert fresh.failures.empty
-    pd.testing.assert_frame_equal(fresh.states, bundled.iloc[:50].reset_index(drop=True),
-                                  check_exact=True)  # fmt: skip
+    old = bundled.iloc[:50].reset_index(drop=True)
+    assert list(fresh.states.columns) == list(old.columns)
+    inputs = ["case", *DISPERSION_NAMES, *(c for c in old.columns if c.startswith("entry_"))]
+    pd.testing.assert_frame_equal(fresh.states[inputs], old[inputs], check_exact=True)
+    flown = [c for c in old.columns if c not in inputs]
+    pd.testing.assert_frame_equal(fresh.states[flown], old[flown], check_exact=False,
+                                  rtol=1e-9, atol=1e-9)  # fmt: skip
 
 
 def test_a_case_rendered_alone_flies_to_its_batch_row(bundled, config):
