@@ -169,3 +169,20 @@ def test_bad_options_are_user_errors(tmp_path: Path, states_file: Path) -> None:
     assert isinstance(bad.exception, MplcliError) and "particels" in str(bad.exception)
     missing = runner.invoke(cli, ["report", str(tmp_path / "nothing")])
     assert isinstance(missing.exception, MplcliError)
+
+
+def test_stalled_swarms_restart_until_the_epochs_are_used() -> None:
+    from mplcli.campaign.problem import run_swarm
+
+    config = load_config(overrides={"pso": {"particles": 4, "epochs": 10,
+                                            "restart_stall_epochs": 2}})  # fmt: skip
+    calls: list[int] = []
+
+    def flat(x: np.ndarray) -> np.ndarray:  # every position costs the same: always stalled
+        calls.append(x.shape[0])
+        return np.ones(x.shape[0])
+
+    run = run_swarm(flat, config, np.random.default_rng(0))  # type: ignore[arg-type]
+    # each run stops after 2 epochs without change: 5 runs of 2 epochs, 4 restarts
+    assert (run.epochs, run.restarts, run.stop_reason) == (10, 4, "stagnation")
+    assert run.evaluations == sum(calls) == 5 * 4 + 10 * 4

@@ -1,8 +1,10 @@
 """Campaign configuration: PSO settings, target, cost weights and bound overrides.
 
 The defaults live in ``mplcli/data/campaign.toml``; a user file given with ``--config``
-is merged over them key by key, then the command-line options over that. Unknown keys are
-errors (a typo must not silently leave a default in place).
+(or a bundled name: ``seed`` is ``mplcli/data/campaign_seed.toml``, the seed's own PSO
+variant and Appendix D weights) is merged over them key by key, then the command-line
+options over that. Unknown keys are errors (a typo must not silently leave a default in
+place). :class:`~mplcli.campaign.cost.CostConfig`'s Python defaults are the seed's.
 """
 
 from __future__ import annotations
@@ -40,6 +42,7 @@ class SwarmSettings:
     inertia_end_fraction: float = 0.75
     max_velocity_fraction: float = 0.2
     stall_epochs: int | None = 60
+    restart_stall_epochs: int | None = None
     goal: float | None = 0.0
     track: bool = False
 
@@ -48,6 +51,8 @@ class SwarmSettings:
             raise MplcliError("[pso] inertia_end_fraction must be in (0, 1]")
         if not 0 < self.max_velocity_fraction <= 1:
             raise MplcliError("[pso] max_velocity_fraction must be in (0, 1]")
+        if self.restart_stall_epochs is not None and self.restart_stall_epochs < 1:
+            raise MplcliError("[pso] restart_stall_epochs must be >= 1")
 
     def options(self, space: ControlSpace) -> PSOOptions:
         """The :class:`~mplcli.pso.PSOOptions` of one state's run over ``space``."""
@@ -119,6 +124,16 @@ def default_config_text() -> str:
     return (resources.files("mplcli") / "data" / "campaign.toml").read_text(encoding="utf-8")
 
 
+def bundled_configs() -> list[str]:
+    """Names ``--config`` accepts besides a path (``seed``: the seed's own settings)."""
+    root = resources.files("mplcli") / "data"
+    return sorted(
+        p.name[len("campaign_") : -len(".toml")]
+        for p in root.iterdir()
+        if p.name.startswith("campaign_") and p.name.endswith(".toml")
+    )
+
+
 def _merge(base: dict[str, Any], extra: Mapping[str, Any], where: str) -> dict[str, Any]:
     out = dict(base)
     for key, value in extra.items():
@@ -180,10 +195,19 @@ def load_config(
     if path is not None:
         p = Path(path)
         label = str(p)
-        if not p.is_file():
-            raise MplcliError(f"--config {p}: file not found")
+        bundled = resources.files("mplcli") / "data" / f"campaign_{path}.toml"
+        if not p.is_file() and bundled.is_file():
+            text, label = bundled.read_text(encoding="utf-8"), f"mplcli/data/campaign_{path}.toml"
+        elif not p.is_file():
+            raise MplcliError(
+                f"--config {p}: file not found (bundled configurations: "
+                + ", ".join(bundled_configs())
+                + ")"
+            )
+        else:
+            text = p.read_text(encoding="utf-8")
         try:
-            user = tomllib.loads(p.read_text(encoding="utf-8"))
+            user = tomllib.loads(text)
         except tomllib.TOMLDecodeError as exc:
             raise MplcliError(f"--config {p}: invalid TOML: {exc}") from None
         data = _merge(data, user, label)

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 import pandas as pd
@@ -127,13 +127,58 @@ def _breakdown_columns(b: CostBreakdown) -> dict[str, object]:
     return row
 
 
+@dataclass(frozen=True)
+class SwarmRun:
+    """The outcome of a state's PSO, over all its restarts."""
+
+    best_position: Array
+    best_value: float
+    epochs: int
+    evaluations: int
+    stop_reason: str
+    restarts: int
+
+
+def run_swarm(cost: SwarmCost, config: CampaignConfig, rng: np.random.Generator) -> SwarmRun:
+    """Run the state's PSO; with ``restart_stall_epochs`` set, restart stalled swarms.
+
+    A restart draws a fresh swarm from the same generator, with the best position so far
+    as its first particle, and runs for the epochs left. The run ends at the goal or when
+    ``epochs`` epochs have been used.
+    """
+    swarm = config.swarm
+    base = config.pso_options()
+    if swarm.restart_stall_epochs is None:
+        r = optimize(cost, base, rng=rng)
+        return SwarmRun(r.best_position, r.best_value, r.epochs, r.evaluations, r.stop_reason, 0)
+    left, used, evaluations, restarts = swarm.epochs, 0, 0, 0
+    best: Array | None = None
+    best_value = float("inf")
+    reason = "max_epochs"
+    while left > 0:
+        opts = replace(base, max_epochs=left, stall_epochs=swarm.restart_stall_epochs)
+        seeds = None if best is None else best[None, :]
+        r = optimize(cost, opts, rng=rng, seed_positions=seeds)
+        used += r.epochs
+        evaluations += r.evaluations
+        left -= max(r.epochs, 1)
+        if r.best_value <= best_value:
+            best, best_value = r.best_position, r.best_value
+        reason = r.stop_reason
+        if reason == "goal":
+            break
+        restarts += reason == "stagnation" and left > 0
+    assert best is not None
+    return SwarmRun(best, best_value, used, evaluations, reason, restarts)
+
+
 def solve_state(task: StateTask) -> StateOutcome:
     """Optimize one state's 25 controls and fly the best deck (see the module docstring)."""
     start = time.perf_counter()
     config = task.config
     program = state_program(task.state, config)
     cost = SwarmCost(program, config)
-    result = optimize(cost, config.pso_options(), rng=np.random.default_rng(task.seed_sequence()))
+    result = run_swarm(cost, config, np.random.default_rng(task.seed_sequence()))
 
     best = result.best_position
     title = f"state_{task.state_id:03d}.inp"
@@ -170,6 +215,7 @@ def solve_state(task: StateTask) -> StateOutcome:
         "epochs": result.epochs,
         "evaluations": result.evaluations,
         "stop_reason": result.stop_reason,
+        "restarts": result.restarts,
         "seconds": time.perf_counter() - start,
         "status": "done",
     })  # fmt: skip
