@@ -140,8 +140,8 @@ def test_steady_wind_drifts_a_parachute_at_the_wind_speed() -> None:
   0.0, 5.0, 10000.0, 5.0,
  $"""
     text = deck(
-        "npc(5) = 6, gdalt = 8000.0, velr = 20.0, gammar = -90.0, dt = 0.05, pinc = 10.0,"
-        "npc(32) = 2, diamp(1) = 20.0, wgtsg = 742.0,",
+        "npc(5) = 6, npc(6) = 2, gdalt = 8000.0, velr = 20.0, gammar = -90.0, dt = 0.05,"
+        "pinc = 10.0, npc(32) = 2, diamp(1) = 20.0, wgtsg = 742.0,",
         "event = 2, 0.0, critr = 'time', value = 200.0, endprb = 1,",
         tables=tables,
     )

@@ -24,11 +24,13 @@ from numpy.typing import ArrayLike
 from mplcli.deck.model import Deck
 from mplcli.engine import layout as L
 from mplcli.engine.integrator import NMISC, fly_many
-from mplcli.engine.program import KERNEL_ARRAYS, FlightProgram, Key, compile_deck, format_key
+from mplcli.engine.program import KERNEL_ARRAYS, FlightProgram, compile_deck, format_key
 from mplcli.engine.result import BatchResult, Trajectory
 from mplcli.errors import MplcliError
 
-Params = Mapping["Key | str", ArrayLike]
+#: Per-trajectory values: ``{key: scalar or array (n,)}``; keys are ``(event, name, index)``
+#: tuples or their text form (see :func:`mplcli.engine.program.parse_key`).
+Params = Mapping[Any, ArrayLike]
 
 
 def values_matrix(program: FlightProgram, params: Params | None = None,
@@ -163,7 +165,7 @@ def fly_batch(
 
 def fly(
     source: FlightProgram | Deck,
-    overrides: Mapping[Key | str, float] | None = None,
+    overrides: Mapping[Any, float] | None = None,
     record: bool = True,
 ) -> Trajectory:
     """Fly one trajectory (the program's values with ``overrides`` applied)."""

@@ -127,9 +127,9 @@ from mplcli.engine.layout import (
     S_LONREF,
     S_MU,
     S_NEEDANG,
+    S_NMAX,
     S_NPC3,
     S_NPC4,
-    S_NPC16,
     S_NPC32,
     S_OMEGA,
     S_PARIF,
@@ -423,12 +423,12 @@ def derivs(
             yw0, yw1, yw2 = cs * y00 + ss * z00, cs * y01 + ss * z01, cs * y02 + ss * z02
             ca = math.cos(alpha * DEG)
             sa = math.sin(alpha * DEG)
-            cb = math.cos(beta * DEG)
-            sb = math.sin(beta * DEG)
+            cb, sb = (1.0, 0.0) if beta == 0.0 else (math.cos(beta * DEG), math.sin(beta * DEG))
             pg = table_value(R_PI1T, ti, pool, o) * DEG
             yg = table_value(R_YI1T, ti, pool, o) * DEG
-            tx_b = math.cos(pg) * math.cos(yg)
-            ty_b = math.cos(pg) * math.sin(yg)
+            cyg, syg = (1.0, 0.0) if yg == 0.0 else (math.cos(yg), math.sin(yg))
+            tx_b = math.cos(pg) * cyg
+            ty_b = math.cos(pg) * syg
             tz_b = -math.sin(pg)
             # the thrust direction's components along the banked wind axes
             cx = tx_b * ca * cb + ty_b * sb + tz_b * sa * cb
@@ -443,8 +443,7 @@ def derivs(
     o[O_THRUST] = thrust
 
     # gravity and the rotating frame
-    nmax = 1 if f[S_NPC16] == 1.0 else 8
-    gx, gy, gz = zonal_gravity_at(x, yy, z, f[S_MU], re, f, F_JN, nmax)
+    gx, gy, gz = zonal_gravity_at(x, yy, z, f[S_MU], re, f, F_JN, int(f[S_NMAX]))
     om = f[S_OMEGA]
     dy[0] = vx
     dy[1] = vy

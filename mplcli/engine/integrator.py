@@ -93,6 +93,8 @@ from mplcli.engine.layout import (
     S_LATREF,
     S_LONREF,
     S_MAXTIM,
+    S_NMAX,
+    S_NPC16,
     S_PINC,
     S_RE,
     S_RP,
@@ -113,7 +115,7 @@ from mplcli.engine.layout import (
     Y_MASS,
     Y_WPROP,
 )  # fmt: skip
-from mplcli.environment._jit import hot
+from mplcli.environment._jit import hot, loop_options
 
 #: Columns of the per-trajectory ``misc`` output.
 MISC_NAMES = ("status", "steps", "rk4_calls", "cutoff_time", "lonref", "latrefgd", "altref",
@@ -200,7 +202,7 @@ def _root(code, value, t, y, h, g0, g1, k1, f, ti, pool, t_ev, evn, o, w):
     return c
 
 
-@njit(cache=True)
+@njit(**loop_options)
 def _push(rec, nrec, o):
     if nrec == rec.shape[0]:
         bigger = np.empty((2 * rec.shape[0], NOUT))
@@ -258,7 +260,7 @@ def _reset_channels(f, ev_reset, e, t):
             f[F_G + 5 * ch + 4] = t
 
 
-@njit(cache=True)
+@njit(**loop_options)
 def fly_one(
     ev_kind, ev_crit, ev_vcol, ev_final, ev_number, ev_reset,
     asg_ptr, asg_slot, asg_op, asg_vcol, tas_ptr, tas_role, tas_tid, hdr, pool, s0,
@@ -294,8 +296,12 @@ def fly_one(
     # --- event 0: settings, initial state, steering laws, range frame
     _apply(0, values, asg_ptr, asg_slot, asg_op, asg_vcol, tas_ptr, tas_role, tas_tid, f, ti,
            y, False)  # fmt: skip
+    nmax = 1
     for j in range(7):
         f[F_JN + 2 + j] = f[S_J2 + j]
+        if f[S_J2 + j] != 0.0:
+            nmax = 2 + j
+    f[S_NMAX] = 1.0 if f[S_NPC16] == 1.0 else float(nmax)
     initial_state(f, y)
     y[Y_MASS] = (f[S_WGTSG] - f[S_WJETT]) / f[S_GO]
     y[Y_WPROP] = f[S_WPROPI]
@@ -443,9 +449,7 @@ def fly_one(
         if not finite:
             status = ST_NAN
             break
-        derivs(t_end, ynew, f, ti, pool, t_ev, evn, lvl, o, k1new)
-        for i in range(NOUT):
-            o_end[i] = o[i]
+        derivs(t_end, ynew, f, ti, pool, t_ev, evn, lvl, o_end, k1new)
 
         # --- crossings during the step, earliest first (ties: priority order)
         best_h = h + 1.0
@@ -500,6 +504,7 @@ def fly_one(
 
         nsteps += 1
         if best_kind < 0:
+            # accept the step: swap buffers rather than copy them
             for i in range(NY):
                 y[i] = ynew[i]
                 k1[i] = k1new[i]
@@ -557,7 +562,7 @@ def fly_one(
     return rec, nrec
 
 
-@njit(cache=True)
+@njit(**loop_options)
 def fly_many(
     ev_kind, ev_crit, ev_vcol, ev_final, ev_number, ev_reset,
     asg_ptr, asg_slot, asg_op, asg_vcol, tas_ptr, tas_role, tas_tid, hdr, pool, s0,

@@ -70,8 +70,9 @@ SETTING_NAMES: tuple[str, ...] = (
     "alppc1", "alppc2", "alppc3", "alppc4", "betpc1", "betpc2", "betpc3", "betpc4",
     "bnkpc1", "bnkpc2", "bnkpc3", "bnkpc4", "etapc1", "etapc2", "etapc3", "etapc4",
     "parrho",
-    # internal: 1 once the propellant has run out; 1 if a table reads an angle output
-    "cutoff", "needang",
+    # internal: 1 once the propellant has run out; 1 if a table reads an angle output;
+    # the highest zonal degree in use
+    "cutoff", "needang", "nmax",
 )  # fmt: skip
 S: dict[str, int] = {name: i for i, name in enumerate(SETTING_NAMES)}
 NS = len(SETTING_NAMES)
@@ -98,6 +99,7 @@ S_PARIF, S_DRGPK, S_NPC32 = S["parif1"], S["drgpk1"], S["npc32"]
 S_IENG, S_IWPF, S_ISPV = S["iengmf1"], S["iwpf1"], S["ispv1"]
 S_ALPPC, S_BETPC, S_BNKPC, S_ETAPC = S["alppc1"], S["betpc1"], S["bnkpc1"], S["etapc1"]
 S_CUTOFF, S_NEEDANG, S_PARRHO = S["cutoff"], S["needang"], S["parrho"]
+S_NMAX = S["nmax"]  # internal: highest zonal degree with a non-zero J (1: point mass)
 
 #: The first slot of each steering channel's four coefficients, in channel order.
 CHANNEL_SLOTS = (S_ALPPC, S_BETPC, S_BNKPC, S_ETAPC)

@@ -55,7 +55,7 @@ INFORMATIONAL = frozenset(
      "npinc", "rn", "mre", "neng", "npvl", "prnc", "prnca", "prnt", "atmosk", "idrgp",
      "iengt", "endphs", "endprb", "endjob", "event", "critr", "value", "fesn"}
 )  # fmt: skip
-_NPC_USED = {2, 3, 4, 5, 16, 32}
+_NPC_USED = {2, 3, 4, 5, 6, 12, 16, 32}
 
 
 def _default_settings() -> np.ndarray:
@@ -177,6 +177,7 @@ class _Compiler:
         self.ignored: set[str] = set()
         self.atmos: str = ""
         self.npc5: int = 0
+        self.npc6: int = 0
 
     def fail(self, event: Event, message: str) -> MplcliError:
         where = f"{self.deck.path}: event {event.label}"
@@ -253,7 +254,9 @@ class _Compiler:
             return L.S["npc32"], L.OP_SET
         if not first:
             raise self.fail(ev, f"npc({k}) can only be set at the first event")
-        allowed = {2: {0, 1}, 3: {0, 1, 4}, 4: {0, 1, 2}, 5: {0, 6}, 16: {0, 1, 2}}[k]
+        if k == 12:
+            return None  # down/cross range are always computed
+        allowed = {2: {0, 1}, 3: {0, 1, 4}, 4: {0, 1, 2}, 5: {0, 6}, 6: {0, 2}, 16: {0, 1, 2}}[k]
         if iv not in allowed:
             what = {
                 2: "integration method (1: RK4)",
@@ -265,6 +268,9 @@ class _Compiler:
             raise self.fail(ev, f"npc({k}) = {iv} is not supported: {what[k]}")
         if k == 5:
             self.npc5 = iv
+            return None
+        if k == 6:
+            self.npc6 = iv
             return None
         if k == 2:
             return None
@@ -381,7 +387,8 @@ class _Compiler:
             final[e] = int(bool(is_final))
             inputs = first_inputs if e == 0 else ev.inputs
             self.asg.append(self.inputs(e, ev, inputs) + self.multipliers(ev))
-            self.tas.append([self.table(ev, t) for t in ev.tables.values()])
+            installed = [self.table(ev, t) for t in ev.tables.values()]
+            self.tas.append([x for x in installed if x is not None])
             if e > 0:
                 reset[e] = _resets(ev)
             infos.append(EventInfo(ev.number, ev.label, int(kind[e]),
@@ -399,8 +406,8 @@ class _Compiler:
             )
         self.s0[L.S_ATMOS] = float(L.ATMOS_CODES[atmos])
         if atmos == "tables":
-            installed = {L.TABLE_ROLES[r] for row in self.tas for r, _ in row}
-            missing = {"prest", "atemt"} - installed
+            roles = {L.TABLE_ROLES[r] for row in self.tas for r, _ in row}
+            missing = {"prest", "atemt"} - roles
             if missing:
                 raise MplcliError(
                     f"{deck.path}: the table atmosphere (npc(5) = 6) needs the "

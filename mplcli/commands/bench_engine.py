@@ -1,0 +1,152 @@
+"""``mplcli bench engine``: how fast the engine flies the MPL deck, alone and in batches."""
+
+from __future__ import annotations
+
+import time
+from importlib import resources
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import click
+import numpy as np
+
+from mplcli.errors import MplcliError
+
+if TYPE_CHECKING:  # pragma: no cover
+    from mplcli.engine import FlightProgram
+
+#: Random control ranges: (key, low, high). Keys the deck does not set are left out.
+CONTROL_RANGES: tuple[tuple[str, float, float], ...] = (
+    ("value@25", 0.0, 40.0),
+    ("value@30", 0.0, 40.0),
+    ("value@35", 0.0, 40.0),
+    ("value@40", 0.0, 40.0),
+    ("bnkpc(1)@30", -60.0, 60.0),
+    ("bnkpc(1)@35", -60.0, 60.0),
+    ("bnkpc(1)@40", -60.0, 60.0),
+    ("bnkpc(2)@30", -2.0, 2.0),
+    ("bnkpc(2)@35", -2.0, 2.0),
+    ("bnkpc(2)@40", -2.0, 2.0),
+    ("value@255", 0.0, 5.0),
+    ("value@260", 0.0, 20.0),
+    ("value@265", 0.0, 20.0),
+    ("etapc(1)@255", 0.5, 1.0),
+    ("etapc(1)@260", 0.5, 1.0),
+    ("etapc(1)@265", 0.5, 1.0),
+    ("alppc(1)@255", -120.0, -60.0),
+    ("alppc(1)@260", -120.0, -60.0),
+    ("alppc(1)@265", -120.0, -60.0),
+    ("betpc(1)@255", -10.0, 10.0),
+    ("betpc(1)@260", -10.0, 10.0),
+    ("betpc(1)@265", -10.0, 10.0),
+    ("bnkpc(1)@255", -180.0, 180.0),
+    ("bnkpc(1)@260", -180.0, 180.0),
+    ("bnkpc(1)@265", -180.0, 180.0),
+)
+#: Handoff-state dispersions around the deck's own state: (key, half-width, relative?).
+STATE_SPREAD: tuple[tuple[str, float, bool], ...] = (
+    ("gdalt", 3700.0, False),
+    ("gdlat", 0.05, False),
+    ("long", 0.1, False),
+    ("velr", 0.05, True),
+    ("azvelr", 2.0, False),
+    ("gammar", 2.0, False),
+)
+
+
+def default_deck() -> Path:
+    """The MPL deck: bundled in ``mplcli/data/decks`` if present, else the repository's."""
+    bundled = resources.files("mplcli") / "data" / "decks" / "mpl.inp"
+    if bundled.is_file():
+        return Path(str(bundled))
+    repo = Path(__file__).resolve().parents[2] / "decks" / "mpl.inp"
+    if repo.is_file():
+        return repo
+    raise MplcliError("the MPL deck is not bundled with this installation: pass --deck PATH")
+
+
+def random_params(
+    program: FlightProgram, n_states: int, n_particles: int, seed: int
+) -> dict[str, np.ndarray]:
+    """Per-trajectory values: ``n_states`` dispersed handoff states x ``n_particles`` controls."""
+    rng = np.random.default_rng(seed)
+    n = n_states * n_particles
+    params: dict[str, np.ndarray] = {}
+    for key, half, relative in STATE_SPREAD:
+        base = program.value(key)
+        width = half * abs(base) if relative else half
+        params[key] = np.repeat(base + rng.uniform(-width, width, n_states), n_particles)
+    for key, low, high in CONTROL_RANGES:
+        try:
+            program.column_of(key)
+        except MplcliError:
+            continue
+        params[key] = rng.uniform(low, high, n)
+    return params
+
+
+@click.command("engine")
+@click.option("--deck", type=click.Path(dir_okay=False, path_type=Path), default=None,
+              help="Deck to fly (default: the MPL deck).")  # fmt: skip
+@click.option("--states", default=76, show_default=True, help="Dispersed handoff states.")
+@click.option("--particles", default=24, show_default=True, help="Control sets per state.")
+@click.option("--single", default=48, show_default=True,
+              help="Trajectories flown one at a time (parse overrides, compile, fly).")  # fmt: skip
+@click.option("--seed", default=0, show_default=True, help="Seed of the random controls.")
+def bench_engine(deck: Path | None, states: int, particles: int, single: int, seed: int) -> None:
+    """Fly the MPL deck once, then states x particles random trajectories in one batch.
+
+    Prints the wall time per trajectory, the cost per trajectory-step per core (the
+    process's CPU time over the RK4 steps flown: robust on a shared machine; the wall time
+    beside it), and the speed-up of batch mode over flying the same trajectories one at a
+    time (each one re-applying its values to the parsed deck, compiling and flying it).
+    """
+    from mplcli.deck import load_deck, with_overrides
+    from mplcli.engine import compile_deck, fly, fly_batch, format_key, parse_key
+
+    path = deck or default_deck()
+    parsed = load_deck(str(path))
+    program = compile_deck(parsed)
+    t0 = time.perf_counter()
+    first = fly(program)
+    warm = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    reps = 5
+    for _ in range(reps):
+        one = fly(program)
+    t_one = (time.perf_counter() - t0) / reps
+    click.echo(f"deck: {path}")
+    click.echo(f"single flight: {one.status}, {one.steps} RK4 steps, {t_one * 1e3:.2f} ms "
+               f"({t_one / one.steps * 1e6:.3f} us per step; first call {warm:.2f} s "
+               f"incl. loading the compiled kernel)")  # fmt: skip
+    del first
+
+    n = states * particles
+    params = random_params(program, states, particles, seed)
+    t0 = time.perf_counter()
+    c0 = time.process_time()
+    batch = fly_batch(program, params)
+    c_batch = time.process_time() - c0
+    t_batch = time.perf_counter() - t0
+    steps = int(batch.steps.sum())
+    names, counts = np.unique(batch.status_names, return_counts=True)
+    click.echo(f"batch: {n} trajectories ({states} states x {particles} particles, seed {seed}), "
+               f"{steps} RK4 steps, status " +
+               ", ".join(f"{k} {c}" for k, c in zip(names, counts, strict=True)))  # fmt: skip
+    click.echo(f"batch wall time: {t_batch:.3f} s = {t_batch / n * 1e3:.3f} ms per trajectory "
+               f"({steps / n:.0f} steps each)")  # fmt: skip
+    click.echo(f"cost per trajectory-step per core: {c_batch / steps * 1e6:.3f} us CPU time "
+               f"({t_batch / steps * 1e6:.3f} us wall; the batch kernel runs serially on one "
+               "core; target <= 1 us)")  # fmt: skip
+
+    k = min(single, n)
+    keys = list(params)
+    t0 = time.perf_counter()
+    for i in range(k):
+        texts = [f"{format_key(parse_key(key, program.events[0].number))}={float(params[key][i])!r}"
+                 for key in keys]  # fmt: skip
+        fly(compile_deck(with_overrides(parsed, texts)))
+    t_single = (time.perf_counter() - t0) / max(k, 1)
+    click.echo(f"one at a time: {k} trajectories, {t_single * 1e3:.3f} ms per trajectory "
+               "(overrides on the parsed deck + compile + fly)")  # fmt: skip
+    click.echo(f"speed-up of batch over one at a time: {t_single / (t_batch / n):.1f}x")
