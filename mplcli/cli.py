@@ -22,11 +22,14 @@ COMMANDS: dict[str, str] = {
     "check": "mplcli.commands.check:check",
     "render": "mplcli.commands.render:render",
     "bench": "mplcli.commands.bench:bench",
+    "run": "mplcli.commands.run:run",
     "pso": "mplcli.commands.pso:pso",
     "reduce": "mplcli.commands.reduce:reduce",
     "optimize": "mplcli.commands.optimize:optimize",
     "report": "mplcli.commands.report:report",
     "dispersions": "mplcli.commands.dispersions:dispersions",
+    "train-ann": "mplcli.commands.train_ann:train_ann",
+    "evaluate-ann": "mplcli.commands.evaluate_ann:evaluate_ann",
 }
 
 

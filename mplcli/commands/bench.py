@@ -9,6 +9,7 @@ import click
 #: benchmark name -> "module:attribute" of its click command.
 BENCHES: dict[str, str] = {
     "pso": "mplcli.commands.bench_pso:bench_pso",
+    "engine": "mplcli.commands.bench_engine:bench_engine",
 }
 
 
