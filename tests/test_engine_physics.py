@@ -192,3 +192,102 @@ def test_bank_zero_glides_in_its_vertical_plane_and_bank_turns_right_or_left() -
     assert 180.0 < left["azvelr"] < 350.0 and left["long"] < 0.0
     assert right["azvelr"] == pytest.approx(360.0 - left["azvelr"], abs=1e-9)
     assert right["long"] == pytest.approx(-left["long"], abs=1e-12)
+
+
+def test_inertial_initial_state_flies_the_same_trajectory_as_the_spherical_one() -> None:
+    oblate = """
+ $search
+ $
+ $gendat
+  event = 1, 0.0, npc(16) = 0, npc(5) = 0, wgtsg = 3710.0, dt = 0.5, pinc = 10.0,
+  time = 1234.5, {state}
+ $
+ $gendat
+  event = 2, 0.0, critr = 'tdurp', value = 300.0, endprb = 1,
+ $"""
+    spherical = (
+        "npc(3) = 4, npc(4) = 2, gdalt = 20000.0, gdlat = -15.8, long = 93.7, "
+        "velr = 500.0, azvelr = 102.8, gammar = -21.0,"
+    )
+    first = fly(parse_text(oblate.format(state=spherical), "sph.inp"))
+    inertial = ", ".join(f"{n} = {float(first.columns[n][0])!r}" for n in
+                         ("xi", "yi", "zi", "vxi", "vyi", "vzi"))  # fmt: skip
+    second = fly(parse_text(oblate.format(state=f"npc(3) = 0, npc(4) = 0, {inertial},"),
+                            "inertial.inp"))  # fmt: skip
+    for name in ("gdalt", "gdlat", "long", "velr", "azvelr", "gammar"):
+        np.testing.assert_allclose(second.columns[name], first.columns[name], rtol=1e-9,
+                                   atol=1e-6)  # fmt: skip
+
+
+def _burn(gimbal: str, alpha: float) -> dict[str, float]:
+    tables = f"""
+ $tab
+  table = 'tvc1t', 0, 1000.0,
+ $
+{gimbal}"""
+    text = deck(
+        "mu = 0.0, gdalt = 5000.0, velr = 100.0, gammar = 0.0, azvelr = 0.0, dt = 0.1,"
+        f"pinc = 1.0, wgtsg = 3710.0, iengmf(1) = 1, ispv(1) = 300.0, alppc(1) = {alpha},",
+        "event = 2, 0.0, critr = 'time', value = 10.0, endprb = 1,",
+        tables=tables,
+    )
+    tr = fly(parse_text(text, "gimbal.inp"))
+    assert tr.status == "ok"
+    return dict(tr.final)
+
+
+def _gimbal(pitch: float, yaw: float = 0.0) -> str:
+    return f"""
+ $tab
+  table = 'pi1t', 0, {pitch},
+ $
+ $tab
+  table = 'yi1t', 0, {yaw},
+ $"""
+
+
+def test_gimbal_conventions_thrust_forward_retro_and_right() -> None:
+    dv = 1000.0 / 1000.0 * 10.0  # thrust / mass * burn time (mass loss is small)
+    forward = _burn(_gimbal(0.0), 0.0)
+    assert forward["velr"] == pytest.approx(100.0 + dv, rel=2e-3)
+    retro_x = _burn(_gimbal(180.0), 0.0)  # thrust along -x_b: against the velocity
+    retro_z = _burn(_gimbal(-90.0), -90.0)  # thrust along +z_b with the velocity along -z_b
+    for retro in (retro_x, retro_z):
+        assert retro["velr"] == pytest.approx(100.0 - dv, rel=2e-3)
+        assert retro["azvelr"] == pytest.approx(0.0, abs=1e-6)
+    # sideways thrust turns the velocity (|v| stays 100 m/s) by (ve / |v|) ln(m0 / m1)
+    ve = 300.0 * 3.71
+    turn = math.degrees(ve / 100.0 * math.log(1000.0 / (1000.0 - 1000.0 / ve * 10.0)))
+    right = _burn(_gimbal(0.0, 90.0), 0.0)  # positive yaw: toward +y_b, right of north = east
+    assert right["velr"] == pytest.approx(100.0, rel=1e-9)
+    assert right["azvelr"] == pytest.approx(turn, rel=5e-3)
+    up = _burn(_gimbal(90.0), 0.0)  # positive pitch: toward -z_b, up when level at bank 0
+    assert up["velr"] == pytest.approx(100.0, rel=1e-9)
+    assert up["gammar"] == pytest.approx(turn, rel=5e-3)
+
+
+def test_two_dimensional_drag_table_in_mach_and_alpha() -> None:
+    tables = f"""
+ $tab
+  table = 'prest', 0, {math.log(600.0)!r},
+ $
+ $tab
+  table = 'atemt', 0, 210.0,
+ $
+ $tab
+  table = 'cdt', 2, 'mach', 'alpha', 3, 2, 1, 1, 1, 1, 1, 1, 1, 1,
+  0.0, 0.5, 1.0, 1.0, 1.5, 2.0, 2.0,
+  10.0, 0.5, 1.2, 1.0, 1.7, 2.0, 2.2,
+ $"""
+    text = deck(
+        "npc(5) = 6, gdalt = 8000.0, velr = 400.0, gammar = -10.0, dt = 0.1, pinc = 1.0,"
+        "alppc(1) = 2.0, alppc(2) = 0.5,",
+        "event = 2, 0.0, critr = 'time', value = 10.0, endprb = 1,",
+        tables=tables,
+    )
+    tr = fly(parse_text(text, "aero.inp"))
+    mach, alpha, cd = tr.columns["mach"], tr.columns["alpha"], tr.columns["cd"]
+    at0 = np.interp(mach, [0.5, 1.0, 2.0], [1.0, 1.5, 2.0])
+    at10 = np.interp(mach, [0.5, 1.0, 2.0], [1.2, 1.7, 2.2])
+    assert mach.min() > 0.5 and mach.max() < 2.0 and alpha.max() == pytest.approx(7.0)
+    np.testing.assert_allclose(cd, at0 + (at10 - at0) * alpha / 10.0, rtol=1e-12)
