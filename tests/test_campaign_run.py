@@ -144,7 +144,9 @@ def test_cli_optimize_and_report(tmp_path: Path, states_file: Path) -> None:
     done = runner.invoke(cli, args)
     assert done.exit_code == 0, done.output
     assert "2/2 states done" in done.output
-    rep = runner.invoke(cli, ["report", str(out), "--json", "--plots", str(tmp_path / "p")])
+    rep = runner.invoke(
+        cli, ["report", str(out), "--json", "--no-reach", "--plots", str(tmp_path / "p")]
+    )
     assert rep.exit_code == 0, rep.output
     summary = json.loads(rep.stdout)
     counts = {r["criterion"]: r["count"] for r in summary["table3"]}
@@ -153,7 +155,7 @@ def test_cli_optimize_and_report(tmp_path: Path, states_file: Path) -> None:
     pngs = sorted(p.name for p in (tmp_path / "p").rglob("*.png"))
     assert pngs == ["convergence.png", "footprints.png", "state_000.png", "state_001.png",
                     "tracks.png"]  # fmt: skip
-    text = runner.invoke(cli, ["report", str(out)])
+    text = runner.invoke(cli, ["report", str(out), "--no-reach"])
     assert "Table 3" in text.output and "worst states" in text.output
 
 
@@ -186,3 +188,17 @@ def test_stalled_swarms_restart_until_the_epochs_are_used() -> None:
     # each run stops after 2 epochs without change: 5 runs of 2 epochs, 4 restarts
     assert (run.epochs, run.restarts, run.stop_reason) == (10, 4, "stagnation")
     assert run.evaluations == sum(calls) == 5 * 4 + 10 * 4
+
+
+def test_closest_glide_tells_reachable_from_overshot_states() -> None:
+    from mplcli.campaign.summary import closest_glide, straight_glide_reach
+
+    config = load_config()
+    reachable = closest_glide(NOMINAL, config, epochs=15)
+    # 1.8 km east of the target at 10.6 km, flying east at 460 m/s: the ballistic chute
+    # carries it ~3 km past the target before the parafoil can turn back
+    past = dict(NOMINAL, gdalt=10635.0, gdlat=-15.8384, long=93.8023 + 0.031, velr=460.0)
+    overshot = closest_glide(past, config, epochs=15)
+    assert reachable["closest_m"] < 500.0
+    assert overshot["closest_m"] > 2000.0
+    assert straight_glide_reach(past, config)["margin_m"] > 0  # not "too far": too close

@@ -67,10 +67,10 @@ class Control:
 
 
 _GLIDE = (
-    "glide time: on the L/D-1 parafoil the lander sinks at about 35-50 m/s (q = W / (S "
-    "sqrt(cd^2+cl^2)) = 25 Pa, i.e. 55-70 m/s along a 45 deg path at rho 0.010-0.016 "
-    "kg/m^3), so the glide from a 9.5-17 km handoff to the 3500 m jettison lasts 120-300 s; "
-    "the three steering segments split that time"
+    "glide time: on the L/D-1 parafoil the lander flies at 65-80 m/s down a ~43 deg path "
+    "(q = W / (S sqrt(cd^2 + cl^2)) = 25 Pa), sinking at 45-52 m/s (the MPL deck's flight), "
+    "so the glide from a 10-17 km handoff to the 3500 m jettison lasts about 100-230 s; the "
+    "three steering segments split that time"
 )
 _PARAFOIL_BANK = (
     "the parafoil's vertical lift is L cos(bank): at 60 deg half of it holds the weight and "
@@ -107,11 +107,11 @@ CONTROLS: tuple[Control, ...] = (
     Control("t1", "s", 10.0, 60.0, 25, "value", "firewire: time after full chute inflation "
             "(event 22) when the chute becomes a parafoil (event 25)",
             "the 13 m chute inflates in ~2 s at Mach ~2; a parafoil is a subsonic glider, and "
-            "the ballistic chute needs ~10 s to brake the lander below Mach 0.6 (ballistic "
-            "coefficient 9.6 kg/m^2); afterwards it sinks at 60-80 m/s straight down, so from "
-            "the lowest handoffs (~9.5 km) it reaches the 3500 m jettison altitude ~70 s after "
-            "inflation: a later firewire leaves nothing to glide (and altitude is lost as "
-            "well by banking on the parafoil, with control)"),  # fmt: skip
+            "the ballistic chute (9.6 kg/m^2) brakes the lander to Mach 1 ~6 s and to Mach 0.6 "
+            "~16 s after inflation, so 10 s is the earliest sensible firewire; afterwards it "
+            "sinks at 65-80 m/s, so from the lowest handoffs (~10 km) it reaches the 3500 m "
+            "jettison altitude ~75 s after inflation: a later firewire leaves nothing to glide "
+            "(altitude can as well be lost by banking on the parafoil, under control)"),
     Control("t2", "s", 0.0, 40.0, 30, "value", "first steering event, after the firewire",
             _GLIDE + "; the first turn must come early (within the first third of the "
             "shortest glide), or the glide ends before any steering"),

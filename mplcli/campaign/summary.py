@@ -30,6 +30,8 @@ from mplcli.errors import MplcliError
 SEED_TABLE3: dict[str, float] = {"<= 10 m": 86.8, "<= 100 m": 89.5, "<= 1 km": 93.4, "> 1 km": 6.6}
 #: Mars weight-to-mass factor of the deck (N per kg).
 GO = 3.718
+#: The controls that shape the glide (everything before the jettison).
+GLIDE_CONTROLS = ("t1", "t2", "t3", "t4", "b1", "b2", "b3", "br1", "br2", "br3")
 #: Horizontal distance the powered descent can add beyond the glide (m), see above.
 POWERED_REACH_M = 1000.0
 
@@ -175,6 +177,75 @@ def straight_glide_reach(state: Mapping[str, float], config: Any) -> dict[str, f
     }
 
 
+def closest_glide(
+    state: Mapping[str, float], config: Any, epochs: int = 150, seed: int = 0
+) -> dict[str, float]:
+    """The closest the parafoil can bring the lander to the target: a PSO over the glide
+    controls alone (t1-t4, b1-b3, br1-br3, within their bounds) minimizing the horizontal
+    distance from the jettison point to the target, 24 particles x ``epochs``.
+
+    A far simpler search than the campaign's (10 dimensions, one smooth objective), so when
+    even it ends far from the target, the target is beyond the glide; the powered descent
+    can then only add what it can fly (compare :func:`powered_travel_m`). Returns
+    ``closest_m``, the jettison distance found, and ``evaluations``.
+    """
+    from mplcli.campaign.controls import NAMES, control_space, deck_targets
+    from mplcli.campaign.cost import local_offsets_m
+    from mplcli.campaign.problem import state_program
+    from mplcli.engine import layout as L
+    from mplcli.engine import run_kernel
+    from mplcli.pso import PSOOptions, optimize
+
+    lower, upper = control_space(config.bounds).arrays()
+    glide = np.array([i for i, n in enumerate(NAMES) if n in GLIDE_CONTROLS])
+    base = 0.5 * (lower + upper)
+    program = state_program(state, config)
+    cols = np.array([program.column_of(k) for k in deck_targets()])
+    e = [ev.number for ev in program.events].index(250.0)
+
+    def cost(x: np.ndarray) -> np.ndarray:
+        full = np.tile(base, (x.shape[0], 1))
+        full[:, glide] = x
+        values = np.tile(program.values, (x.shape[0], 1))
+        values[:, cols] = full
+        batch = run_kernel(program, values, record=False)
+        rows = batch.event_row[:, e]
+        out = np.full(x.shape[0], 1e12)
+        ok = rows >= 0
+        at = batch.records[batch.offsets[:-1][ok] + rows[ok]]
+        north, east = local_offsets_m(at[:, L.O_GDLAT], at[:, L.O_LONG], config.target)
+        out[ok] = np.hypot(north, east)
+        return out
+
+    opts = PSOOptions(
+        dims=len(glide),
+        particles=24,
+        max_epochs=epochs,
+        variant="clerc",
+        lower=tuple(lower[glide]),
+        upper=tuple(upper[glide]),
+        max_velocity=tuple(0.2 * (upper - lower)[glide]),
+        track=False,
+    )
+    result = optimize(cost, opts, rng=seed)
+    return {"closest_m": float(result.best_value), "evaluations": float(result.evaluations)}
+
+
+def powered_travel_m(trajectories: pd.DataFrame, target: Mapping[str, float]) -> float:
+    """Largest horizontal distance between jettison and touchdown in a campaign's best
+    trajectories (how far the powered descent moved the lander)."""
+    from mplcli.campaign.cost import local_offsets_m
+
+    longest = 0.0
+    for _sid, traj in trajectories.groupby("state_id"):
+        jett = traj[traj["event"] >= 250.0]
+        if jett.empty:
+            continue
+        north, east = local_offsets_m(jett["gdlat"].to_numpy(), jett["long"].to_numpy(), target)
+        longest = max(longest, float(np.hypot(north[-1] - north[0], east[-1] - east[0])))
+    return longest
+
+
 def format_report(summary: Mapping[str, Any]) -> str:
     """The report as text."""
     run = summary["run"]
@@ -206,11 +277,19 @@ def format_report(summary: Mapping[str, Any]) -> str:
         reach = w.get("reach")
         extra = ""
         if reach is not None:
-            verdict = "out of reach" if reach["margin_m"] < 0 else "within reach"
+            verdict = "out of reach" if reach["margin_m"] < 0 else "not too far"
             extra = (
-                f"; target {reach['target_distance_m'] / 1000:.2f} km away, straight-glide "
-                f"reach {reach['reach_m'] / 1000:.2f} km (+1 km powered): {verdict}"
+                f"\n      target {reach['target_distance_m'] / 1000:.2f} km from the handoff; "
+                f"straight-glide reach {reach['reach_m'] / 1000:.2f} km (+1 km powered): "
+                f"{verdict}"
             )
+            if "closest_m" in reach:
+                extra += (
+                    f"\n      the closest glide (a PSO on the glide controls alone) reaches the "
+                    f"jettison {reach['closest_m'] / 1000:.2f} km from the target; the "
+                    f"powered descents of this campaign moved the lander at most "
+                    f"{reach['powered_travel_m'] / 1000:.2f} km"
+                )
         lines.append(
             f"  state {w['state_id']:3d} (source {w['source_index']}): miss "
             f"{w['miss_distance_m']:.3g} m at {w['touchdown_speed_mps']:.3g} m/s, "

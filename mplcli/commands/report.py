@@ -24,7 +24,17 @@ import click
     show_default=True,
     help="How many of the worst states to list (with a reachability check).",
 )
-def report(run_dir: Path, plots_dir: Path | None, as_json: bool, worst: int) -> None:
+@click.option(
+    "--no-reach",
+    "reach_check",
+    is_flag=True,
+    flag_value=False,
+    default=True,
+    help="Skip the closest-glide search for the worst states (~15 s each).",
+)
+def report(
+    run_dir: Path, plots_dir: Path | None, as_json: bool, worst: int, reach_check: bool
+) -> None:
     """Summarize the campaign in RUN_DIR (the --out of mplcli optimize).
 
     Prints the seed's Table 3 (share of states within 10 m, 100 m, 1 km, beyond 1 km)
@@ -32,7 +42,14 @@ def report(run_dir: Path, plots_dir: Path | None, as_json: bool, worst: int) -> 
     states with the reason (penalty, limit, or out of the parafoil's reach).
     """
     from mplcli.campaign.config import config_from_dict
-    from mplcli.campaign.summary import format_report, load_run, straight_glide_reach, summarize
+    from mplcli.campaign.summary import (
+        closest_glide,
+        format_report,
+        load_run,
+        powered_travel_m,
+        straight_glide_reach,
+        summarize,
+    )
     from mplcli.pipeline.states import write_bytes_atomic
 
     run = load_run(run_dir)
@@ -40,6 +57,7 @@ def report(run_dir: Path, plots_dir: Path | None, as_json: bool, worst: int) -> 
     summary = summarize(results, manifest, worst=worst)
     config = config_from_dict(manifest["config"], f"{run_dir}/manifest.json")
     by_id = results.set_index("state_id")
+    travel = powered_travel_m(run["trajectories"], config.target)
     for w in summary["worst"]:
         if w["miss_distance_m"] > 10.0:
             row = by_id.loc[w["state_id"]]
@@ -48,6 +66,9 @@ def report(run_dir: Path, plots_dir: Path | None, as_json: bool, worst: int) -> 
                 for k in ("gdalt", "azvelr", "gammar", "gdlat", "long", "velr")
             }
             w["reach"] = straight_glide_reach(state, config)
+            if reach_check:
+                w["reach"].update(closest_glide(state, config))
+                w["reach"]["powered_travel_m"] = travel
     if as_json:
         click.echo(json.dumps(summary, indent=2))
     else:
