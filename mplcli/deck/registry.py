@@ -178,7 +178,15 @@ _TARGET = _vars(
     [
         ("lonref", REAL, 1, "deg", 0.0, "target longitude for down/cross range"),
         ("latrefgd", REAL, 1, "deg", 0.0, "target geodetic latitude for down/cross range"),
-        ("altref", REAL, 1, "m", 0.0, "target geodetic altitude (the landing surface)"),
+        (
+            "altref",
+            REAL,
+            1,
+            "m",
+            0.0,
+            "target geodetic altitude (the landing surface); falling through it before the "
+            "final event stops the run with status impact",
+        ),
     ],
 )
 
@@ -201,14 +209,24 @@ _AERO = _vars(
     [
         ("sref", REAL, 1, "m^2", 1.0, "aerodynamic reference area"),
         ("rn", REAL, 1, "m", 1.0, "nose radius for Chapman heating"),
-        ("diamp", REAL, 10, "m", 0.0, "parachute diameter (per parachute)"),
+        (
+            "diamp",
+            REAL,
+            10,
+            "m",
+            0.0,
+            "parachute diameter (only parachute 1 is modelled): drag cdp1t drgpk q pi diamp^2 / 4 "
+            "while npc(32) is non-zero",
+        ),
         (
             "parif",
             REAL,
             10,
             "-",
             0.0,
-            "parachute inflation rate parameter; 0 holds the diameter (model: mplcli.engine)",
+            "parachute inflation parameter: d(diamp1)/dt = V sqrt(rho / parrho) / parif(1), the "
+            "equivalent airspeed over parif (the seed's 70 opens 13 m in about 3 s); 0 holds "
+            "the diameter",
         ),
         ("drgpk", REAL, 10, "-", 1.0, "parachute drag multiplier"),
         ("idrgp", INT, 10, "flag", 0, "parachute drag option"),
@@ -224,8 +242,10 @@ _GUIDANCE = _vars(
             30,
             "flag",
             0,
-            "guidance flags; iguid(1)=0 aero-angle guidance, iguid(2)=1 separate channels, "
-            "iguid(6..8) per-channel: 1 re-set the polynomial at this event, 0 carry it over",
+            "guidance flags; iguid(1)=0 aero-angle guidance (the only kind supported), "
+            "iguid(2)=1 separate channels, iguid(6..8) per channel (alpha, beta, bank): 1 "
+            "re-sets the polynomial at this event, 0 carries it over; an event that sets a "
+            "channel's coefficients without its flag re-sets it too",
         ),
         (
             "alppc",
@@ -247,8 +267,15 @@ _VEHICLE = _vars(
         ("wjett", REAL, 1, "N", 0.0, "weight jettisoned at this event"),
         ("wpropi", REAL, 1, "N", 0.0, "initial propellant weight"),
         ("neng", INT, 1, "-", 1, "number of engines"),
-        ("ispv", REAL, 10, "s", 0.0, "vacuum specific impulse, per engine"),
-        ("iwdf", INT, 10, "flag", 2, "flow-rate option; 2 = vacuum thrust / ispv"),
+        ("ispv", REAL, 10, "s", 0.0, "vacuum specific impulse: mass flow = eta tvc1t / (ispv go)"),
+        (
+            "iwdf",
+            INT,
+            10,
+            "flag",
+            2,
+            "flow-rate option; 2 = vacuum thrust / ispv (the one supported)",
+        ),
         ("iwpf", INT, 10, "flag", 0, "1 draws the engine's flow from the propellant"),
         ("iengmf", INT, 10, "flag", 0, "engine on (1) or off (0), per engine"),
         ("iengt", INT, 10, "flag", 0, "engine angle option; 0 = fixed gimbal tables"),
@@ -258,7 +285,8 @@ _VEHICLE = _vars(
             4,
             "-",
             1.0,
-            "throttle polynomial eta = c1 + c2 t + c3 t^2 + c4 t^3 in tdurp",
+            "throttle polynomial eta = c1 + c2 t + c3 t^2 + c4 t^3 in tdurp (defaults c1 = 1, "
+            "c2..c4 = 0); vacuum thrust eta tvc1t; re-set when an event sets a coefficient",
         ),
     ],
 )
@@ -319,8 +347,13 @@ TABLES: Mapping[str, TableSpec] = MappingProxyType(
             TableSpec("vwvt", "m/s", "wind, east component", multiplier="vwvm"),
             TableSpec("tvc1t", "N", "engine 1 vacuum thrust"),
             TableSpec("ae1t", "m^2", "engine 1 nozzle exit area"),
-            TableSpec("pi1t", "deg", "engine 1 gimbal pitch angle in the body frame"),
-            TableSpec("yi1t", "deg", "engine 1 gimbal yaw angle in the body frame"),
+            TableSpec(
+                "pi1t",
+                "deg",
+                "engine 1 thrust pitch angle p: thrust along cos p cos y x_b + cos p sin y y_b "
+                "- sin p z_b (180: retro at alpha 0; -90: along +z_b, retro at alpha -90)",
+            ),
+            TableSpec("yi1t", "deg", "engine 1 thrust yaw angle y (positive toward +y_b, right)"),
         ]
     }
 )
@@ -344,11 +377,11 @@ NPC_FLAGS: Mapping[int, str] = MappingProxyType(
         3: "initial velocity input (4: planet-relative velr, azvelr, gammar; "
         "0: inertial vxi, vyi, vzi)",
         4: "initial position input (2: spherical gdalt, gdlat, long; 0: inertial xi, yi, zi)",
-        5: "atmosphere model (6: tables prest/atemt/denkt)",
-        6: "wind model (2: tables vwut/vwvt times the vwum/vwvm multipliers)",
+        5: "atmosphere model (6: tables prest/atemt/denkt; 0: vacuum; atmos selects named models)",
+        6: "wind model (2: tables vwut/vwvt times the vwum/vwvm multipliers; 0: no winds)",
         8: "aerodynamic coefficient option (3: cdt/clt tables)",
         9: "propulsion (1: rocket engines)",
-        12: "down/cross range to lonref, latrefgd (2: on)",
+        12: "down/cross range to lonref, latrefgd (2: on; mplcli always computes them)",
         15: "aeroheating (Chapman; informational here)",
         16: "gravity (0 or 2: oblate planet with j2..j8; 1: spherical, mu only)",
         22: "throttle option (2: all four etapc coefficients input)",
