@@ -48,38 +48,22 @@ from numba import njit
 
 from mplcli.engine.dynamics import derivs, initial_state, range_frame
 from mplcli.engine.layout import (
-    CHANNEL_SLOTS,
     EV_FIRED,
     EV_NOT_REACHED,
     EV_SKIPPED,
-    F_G,
     F_JN,
     LEVEL_FULL,
     LEVEL_OUTPUTS,
     LEVEL_STAGE,
     MAX_STEPS,
-    NCH,
     NF,
     NOUT,
     NROLE,
     NS,
     NY,
-    O_AZVELR,
-    O_CROSSRANGE,
-    O_DOWNRANGE,
-    O_GAMMAR,
     O_GDALT,
-    O_GDLAT,
-    O_LONG,
     O_TDURP,
-    O_TIME,
-    O_VXI,
     O_WPROP,
-    O_XI,
-    OP_SET_DIAMP,
-    OP_SET_WEIGHT,
-    OP_SET_WPROP,
-    OP_SUB_WEIGHT,
     S_ALTMAX,
     S_ALTMIN,
     S_ALTREF,
@@ -115,7 +99,19 @@ from mplcli.engine.layout import (
     Y_MASS,
     Y_WPROP,
 )  # fmt: skip
-from mplcli.environment._jit import hot, loop_options
+from mplcli.engine.stepping import (
+    apply_event,
+    criterion,
+    crossing,
+    is_time,
+    level_of,
+    next_primary,
+    push,
+    reset_channels,
+    rk4,
+    secondary_after,
+)
+from mplcli.environment._jit import loop_options
 
 #: Columns of the per-trajectory ``misc`` output.
 MISC_NAMES = ("status", "steps", "rk4_calls", "cutoff_time", "lonref", "latrefgd", "altref",
@@ -124,140 +120,6 @@ NMISC = len(MISC_NAMES)
 
 # candidate kinds in the crossing search, in priority order
 _K_SEC, _K_PRI, _K_CUT, _K_IMPACT, _K_ALTMIN, _K_ALTMAX = range(6)
-
-
-@hot
-def _is_time(code: int) -> bool:
-    return code == O_TIME or code == O_TDURP
-
-
-@hot
-def _level(code: int) -> int:
-    """The derivative level at which output ``code`` is computed."""
-    if code == O_DOWNRANGE or code == O_CROSSRANGE or (O_XI <= code <= O_VXI + 2):
-        return LEVEL_FULL
-    if code == O_GDLAT or code == O_LONG or code == O_AZVELR or code == O_GAMMAR:
-        return LEVEL_OUTPUTS
-    return LEVEL_STAGE
-
-
-@hot
-def _rk4(t, y, h, k1, f, ti, pool, t_ev, evn, o, w, yout):
-    """One RK4 step of length ``h`` from ``(t, y)`` given ``k1 = f(t, y)``, into ``yout``."""
-    k2 = w[1]
-    k3 = w[2]
-    k4 = w[3]
-    yt = w[4]
-    for i in range(NY):
-        yt[i] = y[i] + 0.5 * h * k1[i]
-    derivs(t + 0.5 * h, yt, f, ti, pool, t_ev, evn, LEVEL_STAGE, o, k2)
-    for i in range(NY):
-        yt[i] = y[i] + 0.5 * h * k2[i]
-    derivs(t + 0.5 * h, yt, f, ti, pool, t_ev, evn, LEVEL_STAGE, o, k3)
-    for i in range(NY):
-        yt[i] = y[i] + h * k3[i]
-    derivs(t + h, yt, f, ti, pool, t_ev, evn, LEVEL_STAGE, o, k4)
-    for i in range(NY):
-        yout[i] = y[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
-
-
-@hot
-def _crit(code, t, y, f, ti, pool, t_ev, evn, o, scratch):
-    """Output ``code`` at ``(t, y)`` (fills ``o``)."""
-    level = max(_level(code), LEVEL_OUTPUTS)
-    derivs(t, y, f, ti, pool, t_ev, evn, level, o, scratch)
-    return o[code]
-
-
-@hot
-def _root(code, value, t, y, h, g0, g1, k1, f, ti, pool, t_ev, evn, o, w):
-    """Step length in ``(0, h]`` at which output ``code`` crosses ``value`` (Illinois)."""
-    a = 0.0
-    fa = g0
-    b = h
-    fb = g1
-    ftol = 1e-12 * max(1.0, abs(value))
-    ytrial = w[6]
-    c = b
-    for _ in range(100):
-        if fb == fa:
-            c = b
-            break
-        c = b - fb * (b - a) / (fb - fa)
-        if c <= min(a, b) or c >= max(a, b):
-            c = 0.5 * (a + b)
-        _rk4(t, y, c, k1, f, ti, pool, t_ev, evn, o, w, ytrial)
-        fc = _crit(code, t + c, ytrial, f, ti, pool, t_ev, evn, o, w[7]) - value
-        if abs(fc) <= ftol:
-            break
-        if (fc > 0.0) == (fb > 0.0):
-            fa *= 0.5
-        else:
-            a = b
-            fa = fb
-        b = c
-        fb = fc
-        if abs(b - a) < 1e-10:
-            break
-    return c
-
-
-@njit(**loop_options)
-def _push(rec, nrec, o):
-    if nrec == rec.shape[0]:
-        bigger = np.empty((2 * rec.shape[0], NOUT))
-        bigger[:nrec] = rec[:nrec]
-        rec = bigger
-    rec[nrec, :] = o
-    return rec, nrec + 1
-
-
-@hot
-def _apply(e, values, asg_ptr, asg_slot, asg_op, asg_vcol, tas_ptr, tas_role, tas_tid,
-           f, ti, y, started):  # fmt: skip
-    """Apply event ``e``'s assignments and tables to the settings (and the state if started)."""
-    for k in range(asg_ptr[e], asg_ptr[e + 1]):
-        v = values[asg_vcol[k]]
-        f[asg_slot[k]] = v
-        if started:
-            op = asg_op[k]
-            if op == OP_SET_WEIGHT:
-                y[Y_MASS] = v / f[S_GO]
-            elif op == OP_SUB_WEIGHT:
-                y[Y_MASS] -= v / f[S_GO]
-            elif op == OP_SET_WPROP:
-                y[Y_WPROP] = v
-                if v > 0.0:
-                    f[S_CUTOFF] = 0.0
-            elif op == OP_SET_DIAMP:
-                y[Y_DIAMP] = v
-    for k in range(tas_ptr[e], tas_ptr[e + 1]):
-        ti[tas_role[k]] = tas_tid[k]
-
-
-@hot
-def _next_primary(kind, after):
-    for e in range(after + 1, kind.shape[0]):
-        if kind[e] == 0:
-            return e
-    return -1
-
-
-@hot
-def _secondary_after(kind, after, next_p):
-    e = after + 1
-    if e < kind.shape[0] and kind[e] == 1 and (next_p < 0 or e < next_p):
-        return e
-    return -1
-
-
-@hot
-def _reset_channels(f, ev_reset, e, t):
-    for ch in range(NCH):
-        if e == 0 or ev_reset[e, ch] == 1:
-            for j in range(4):
-                f[F_G + 5 * ch + j] = f[CHANNEL_SLOTS[ch] + j]
-            f[F_G + 5 * ch + 4] = t
 
 
 @njit(**loop_options)
@@ -294,7 +156,7 @@ def fly_one(
     misc[3] = np.nan
 
     # --- event 0: settings, initial state, steering laws, range frame
-    _apply(0, values, asg_ptr, asg_slot, asg_op, asg_vcol, tas_ptr, tas_role, tas_tid, f, ti,
+    apply_event(0, values, asg_ptr, asg_slot, asg_op, asg_vcol, tas_ptr, tas_role, tas_tid, f, ti,
            y, False)  # fmt: skip
     nmax = 1
     for j in range(7):
@@ -310,19 +172,19 @@ def fly_one(
     t_start = t
     t_ev = t
     evn = ev_number[0]
-    _reset_channels(f, ev_reset, 0, t)
+    reset_channels(f, ev_reset, 0, t)
     derivs(t, y, f, ti, pool, t_ev, evn, LEVEL_OUTPUTS, o, k1)
     range_frame(f, o)
     derivs(t, y, f, ti, pool, t_ev, evn, LEVEL_FULL, o, k1)
     ev_state[0] = EV_FIRED
     ev_time[0] = t
-    rec, nrec = _push(rec, nrec, o)
+    rec, nrec = push(rec, nrec, o)
     ev_row[0] = 0
 
     status = ST_OK if ev_final[0] == 1 else ST_RUNNING
     cur_p = 0
-    next_p = _next_primary(ev_kind, 0)
-    sec = _secondary_after(ev_kind, 0, next_p)
+    next_p = next_primary(ev_kind, 0)
+    sec = secondary_after(ev_kind, 0, next_p)
     pinc = f[S_PINC]
     kp = 1
     t_print = t_start + pinc
@@ -344,13 +206,13 @@ def fly_one(
                     continue
                 code = ev_crit[cand]
                 value = values[ev_vcol[cand]]
-                if _is_time(code):
+                if is_time(code):
                     now = t - t_ev if code == O_TDURP else t
                     if now >= value - 1e-9:
                         due = cand
                 else:
-                    if _level(code) == LEVEL_FULL:
-                        cval = _crit(code, t, y, f, ti, pool, t_ev, evn, o, w[7])
+                    if level_of(code) == LEVEL_FULL:
+                        cval = criterion(code, t, y, f, ti, pool, t_ev, evn, o, w[7])
                         derivs(t, y, f, ti, pool, t_ev, evn, LEVEL_OUTPUTS, o, k1)
                     else:
                         cval = o[code]
@@ -358,9 +220,9 @@ def fly_one(
                         due = cand
             if due < 0:
                 break
-            _apply(due, values, asg_ptr, asg_slot, asg_op, asg_vcol, tas_ptr, tas_role,
+            apply_event(due, values, asg_ptr, asg_slot, asg_op, asg_vcol, tas_ptr, tas_role,
                    tas_tid, f, ti, y, True)  # fmt: skip
-            _reset_channels(f, ev_reset, due, t)
+            reset_channels(f, ev_reset, due, t)
             t_ev = t
             evn = ev_number[due]
             ev_state[due] = EV_FIRED
@@ -370,15 +232,15 @@ def fly_one(
                     if ev_state[e] == EV_NOT_REACHED:
                         ev_state[e] = EV_SKIPPED
                 cur_p = due
-                next_p = _next_primary(ev_kind, due)
-            sec = _secondary_after(ev_kind, due, next_p)
+                next_p = next_primary(ev_kind, due)
+            sec = secondary_after(ev_kind, due, next_p)
             if f[S_PINC] != pinc:
                 pinc = f[S_PINC]
                 if pinc > 0.0:
                     kp = int(math.floor((t - t_start) / pinc + 1e-9)) + 1
                     t_print = t_start + kp * pinc
             derivs(t, y, f, ti, pool, t_ev, evn, LEVEL_FULL, o, k1)
-            rec, nrec = _push(rec, nrec, o)
+            rec, nrec = push(rec, nrec, o)
             ev_row[due] = nrec - 1
             if ev_final[due] == 1:
                 status = ST_OK
@@ -398,11 +260,11 @@ def fly_one(
         g_sec = 0.0
         g_pri = 0.0
         for cand in (sec, next_p):
-            if cand >= 0 and not _is_time(ev_crit[cand]):
+            if cand >= 0 and not is_time(ev_crit[cand]):
                 code = ev_crit[cand]
-                lvl = max(lvl, min(_level(code), LEVEL_OUTPUTS))
-                if _level(code) == LEVEL_FULL:
-                    cval = _crit(code, t, y, f, ti, pool, t_ev, evn, o, w[7])
+                lvl = max(lvl, min(level_of(code), LEVEL_OUTPUTS))
+                if level_of(code) == LEVEL_FULL:
+                    cval = criterion(code, t, y, f, ti, pool, t_ev, evn, o, w[7])
                     derivs(t, y, f, ti, pool, t_ev, evn, LEVEL_OUTPUTS, o, k1)
                 else:
                     cval = o[code]
@@ -417,7 +279,7 @@ def fly_one(
             f[S_CUTOFF] = 1.0
             misc[3] = t
             derivs(t, y, f, ti, pool, t_ev, evn, LEVEL_FULL, o, k1)
-            rec, nrec = _push(rec, nrec, o)
+            rec, nrec = push(rec, nrec, o)
             k1_ok = False
             continue
 
@@ -431,7 +293,7 @@ def fly_one(
             h = maxtim - t
             t_end = maxtim
         for cand in (sec, next_p):
-            if cand >= 0 and _is_time(ev_crit[cand]):
+            if cand >= 0 and is_time(ev_crit[cand]):
                 value = values[ev_vcol[cand]]
                 tf = t_ev + value if ev_crit[cand] == O_TDURP else value
                 if tf - t < h:
@@ -440,7 +302,7 @@ def fly_one(
         if h < 0.0:
             h = 0.0
             t_end = t
-        _rk4(t, y, h, k1, f, ti, pool, t_ev, evn, o, w, ynew)
+        rk4(t, y, h, k1, f, ti, pool, t_ev, evn, o, w, ynew)
         ncalls += 1
         finite = True
         for i in range(NY):
@@ -460,13 +322,13 @@ def fly_one(
             g0 = 0.0
             if kind == _K_SEC or kind == _K_PRI:
                 cand = sec if kind == _K_SEC else next_p
-                if cand < 0 or _is_time(ev_crit[cand]):
+                if cand < 0 or is_time(ev_crit[cand]):
                     continue
                 code = ev_crit[cand]
                 value = values[ev_vcol[cand]]
                 g0 = g_sec if kind == _K_SEC else g_pri
-                if _level(code) == LEVEL_FULL:
-                    g1 = _crit(code, t_end, ynew, f, ti, pool, t_ev, evn, o, w[7]) - value
+                if level_of(code) == LEVEL_FULL:
+                    g1 = criterion(code, t_end, ynew, f, ti, pool, t_ev, evn, o, w[7]) - value
                 else:
                     g1 = o_end[code] - value
                 if not ((g0 < 0.0 and g1 >= 0.0) or (g0 > 0.0 and g1 <= 0.0)):
@@ -497,7 +359,7 @@ def fly_one(
             if kind == _K_IMPACT and g0 <= 0.0:
                 hc = 0.0
             else:
-                hc = _root(code, value, t, y, h, g0, g1, k1, f, ti, pool, t_ev, evn, o, w)
+                hc = crossing(code, value, t, y, h, g0, g1, k1, f, ti, pool, t_ev, evn, o, w)
             if hc < best_h - 1e-12:
                 best_h = hc
                 best_kind = kind
@@ -515,14 +377,14 @@ def fly_one(
             if pinc > 0.0 and t >= t_print - 1e-9:
                 if record:
                     derivs(t, y, f, ti, pool, t_ev, evn, LEVEL_FULL, o, k1)
-                    rec, nrec = _push(rec, nrec, o)
+                    rec, nrec = push(rec, nrec, o)
                 kp += 1
                 t_print = t_start + kp * pinc
             continue
 
         # land on the crossing
         if best_h > 0.0:
-            _rk4(t, y, best_h, k1, f, ti, pool, t_ev, evn, o, w, ynew)
+            rk4(t, y, best_h, k1, f, ti, pool, t_ev, evn, o, w, ynew)
             ncalls += 1
             for i in range(NY):
                 y[i] = ynew[i]
@@ -533,7 +395,7 @@ def fly_one(
             y[Y_WPROP] = max(y[Y_WPROP], 0.0)
             misc[3] = t
             derivs(t, y, f, ti, pool, t_ev, evn, LEVEL_FULL, o, k1)
-            rec, nrec = _push(rec, nrec, o)
+            rec, nrec = push(rec, nrec, o)
         elif best_kind == _K_IMPACT:
             status = ST_IMPACT
         elif best_kind == _K_ALTMIN:
@@ -550,7 +412,7 @@ def fly_one(
     for i in range(NOUT):
         final[i] = o[i]
     if status != ST_OK:
-        rec, nrec = _push(rec, nrec, o)
+        rec, nrec = push(rec, nrec, o)
     misc[0] = status
     misc[1] = nsteps
     misc[2] = ncalls

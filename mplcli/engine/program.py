@@ -21,6 +21,11 @@ with the coefficients now held) when the event sets its flag ``iguid(6)``, ``igu
 Otherwise the channel is *carried over*: the same polynomial keeps running on its old time
 origin, so the angle is continuous. The throttle has no flag: it is re-set when an event
 sets an ``etapc`` coefficient.
+
+**Tables** are interpolated linearly and extrapolated linearly past their ends whatever
+their flag fields (the ``1, 1, 1`` after the counts) say. An atmosphere table's independent
+variable must be known before the atmosphere (gdalt, time, tdurp, velr, ...); wind tables
+may also use rho, pres, atem; aerodynamic and engine tables may also use mach and q.
 """
 
 from __future__ import annotations

@@ -41,7 +41,7 @@ def hot(fn: F) -> F:
 KERNEL_SOURCES = (
     "environment/_jit.py", "environment/interp.py", "environment/atmosphere.py",
     "environment/gravity.py", "environment/winds.py", "engine/layout.py", "engine/frames.py",
-    "engine/dynamics.py", "engine/integrator.py",
+    "engine/dynamics.py", "engine/stepping.py", "engine/integrator.py",
 )  # fmt: skip
 
 
