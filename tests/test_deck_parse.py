@@ -76,7 +76,9 @@ def test_generic_deck_matches_its_template(decks_dir: Path, tmp_path: Path) -> N
     bundled = load_deck(decks_dir / "generic.inp")
     assert rendered.same_content(bundled)
     assert [ev.number for ev in bundled.events] == [1, 400, 500]
-    assert bundled.event(400).value == 0.1 and bundled.event(400).criterion == "tdurp"
+    # the bundled deck flies on to the ground (stop = "ground"); the template's default
+    # is the seed's int_time step
+    assert bundled.event(400).value == 2500.0 and bundled.event(400).criterion == "gdalt"
     first = bundled.events[0].inputs
     assert first["sref"] == 4.5239 and first["wgtsg"] == 1937.297  # config 1: ballistic chute
     assert dict(first["npc"])[32] == 2 and dict(first["iengmf"]) == {1: 0}

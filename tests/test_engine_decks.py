@@ -39,8 +39,15 @@ def test_baseline_deck_gravity_turn_touches_down_at_about_2_mps() -> None:
     assert 2.5 < tr.event(3).time - tr.event(2).time < 3.5
 
 
-def test_generic_deck_flies_its_single_step() -> None:
+def test_generic_deck_falls_on_its_ballistic_chute_to_the_ground() -> None:
     tr = fly(load_deck(str(DECKS / "generic.inp")))
     assert tr.status == "ok"
-    assert tr.final["time"] == pytest.approx(0.1)
-    assert tr.final["gdalt"] < tr.columns["gdalt"][0]
+    assert tr.final["gdalt"] == pytest.approx(2500.0, abs=1e-6)
+    # By the ground the chute has nearly settled at its terminal speed in the table
+    # atmosphere: sqrt(2 m g / (rho (cdp A_chute + cd sref))) with m = 1937.297 / 3.718.
+    rho = tr.final["rho"]
+    drag_area = 0.41 * 132.7323 + 1.7 * 4.5239
+    mass = 1937.297 / 3.718
+    g = 3.72  # local gravity at 2.5 km, latitude -15.8 deg, within 0.3 %
+    terminal = (2 * mass * g / (rho * drag_area)) ** 0.5
+    assert tr.touchdown_speed_mps == pytest.approx(terminal, rel=0.06)
