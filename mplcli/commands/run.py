@@ -63,7 +63,8 @@ def summary_lines(traj: Trajectory, ignored: tuple[str, ...] = ()) -> list[str]:
         f"(ur {f['ur']:.3f}, vr {f['vr']:.3f}, wr {f['wr']:.3f} m/s)"
     )
     out.append(
-        f"propellant used: {round(traj.propellant_used_n, 2) + 0.0:.2f} N of {traj.columns['wprop'][0]:.1f} N "
+        f"propellant used: {round(traj.propellant_used_n, 2) + 0.0:.2f} N of "
+        f"{traj.columns['wprop'][0]:.1f} N "
         f"({f['wprop']:.2f} N left)"
     )
     if traj.cutoff_time is not None:
