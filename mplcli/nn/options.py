@@ -9,7 +9,7 @@ from typing import Any
 from mplcli.errors import MplcliError
 from mplcli.nn.performance import Performance
 
-TRAINERS = ("gdm", "lm", "pso")
+TRAINERS = ("gdm", "lm", "pso", "lbfgs")
 
 #: Why training stopped.
 STOP_REASONS = (
@@ -30,12 +30,13 @@ class TrainOptions:
 
     Attributes
     ----------
-    trainer : {"gdm", "lm", "pso"}
-        Gradient descent with momentum (``traingdm``), Levenberg-Marquardt (``trainlm``) or
-        particle swarm (``trainpso``).
+    trainer : {"gdm", "lm", "pso", "lbfgs"}
+        Gradient descent with momentum (``traingdm``), Levenberg-Marquardt (``trainlm``),
+        particle swarm (``trainpso``), or limited-memory BFGS (``scipy``'s L-BFGS-B on the
+        backpropagated gradient; not a toolbox trainer, for networks too big for ``lm``).
     epochs : int
         Largest number of epochs (gdm: weight updates; lm: accepted steps; pso: swarm
-        iterations).
+        iterations; lbfgs: quasi-Newton iterations).
     performance : {"mse", "sse", "msereg"}
         Performance function, on normalized outputs.
     reg_ratio : float
@@ -43,7 +44,7 @@ class TrainOptions:
     goal : float
         Stop when the training performance is at or below this.
     min_grad : float
-        gdm and lm: stop when the gradient norm falls below this.
+        gdm, lm and lbfgs: stop when the gradient norm falls below this.
     val_fraction : float
         Share of the samples (seeded random split) held out for early stopping; 0 disables it.
     max_fail : int

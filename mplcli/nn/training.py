@@ -9,6 +9,7 @@ from numpy.typing import NDArray
 
 from mplcli.nn.gdm import run_gdm
 from mplcli.nn.io import data_hash
+from mplcli.nn.lbfgs import run_lbfgs
 from mplcli.nn.lm import run_lm
 from mplcli.nn.network import Network, check_inputs, check_targets
 from mplcli.nn.options import TrainOptions, TrainRecord
@@ -67,6 +68,8 @@ def train(
         reason = run_gdm(arch, net.params, xn[train_rows], tn[train_rows], opts, tracker)
     elif opts.trainer == "lm":
         reason = run_lm(arch, net.params, xn[train_rows], tn[train_rows], opts, tracker)
+    elif opts.trainer == "lbfgs":
+        reason = run_lbfgs(arch, net.params, xn[train_rows], tn[train_rows], opts, tracker)
     else:
         from mplcli.nn.pso_train import run_pso
 

@@ -1,0 +1,201 @@
+"""A trained ANNTraG model on disk: a directory written by ``mplcli train-ann -o MODEL``.
+
+Layout::
+
+    MODEL/model.json          kind, inputs and outputs, target, training runs and options
+    MODEL/network.json, .npz  the network (:mod:`mplcli.nn.io`: architecture, normalization,
+                              weights, hash of the training data)
+    MODEL/reference.npz       the training states: initial states, controls, trajectories
+                              on a 1 s grid (references for plots, superposition, classes)
+    MODEL/training_curve.png  training and validation error per epoch
+
+The directory is written beside its final place and renamed into it, so a reader never sees
+half a model.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import shutil
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from mplcli.errors import MplcliError
+from mplcli.nn import Network, load_network, save_network
+
+Array = NDArray[np.float64]
+
+FORMAT = "mplcli-anntrag"
+FORMAT_VERSION = 1
+KINDS = ("discrete", "continuous", "interpolated")
+#: Columns of the stored reference trajectories.
+REFERENCE_COLUMNS: tuple[str, ...] = (
+    "gdalt", "gdlat", "long", "velr", "azvelr", "gammar", "ur", "vr", "wr", "wprop",
+    "bnkang", "bnkdot", "alpha", "beta", "eta", "config",
+)  # fmt: skip
+
+
+@dataclass(frozen=True, eq=False)
+class Reference:
+    """The training states a model knows (row ``i`` = class ``i``).
+
+    ``trajectories`` has shape ``(n, len(time), len(REFERENCE_COLUMNS))``, sampled at
+    ``time`` (elapsed seconds) and NaN after each trajectory ends.
+    """
+
+    state_vectors: Array
+    spherical: Array
+    controls: Array
+    source_index: NDArray[np.int64]
+    miss_distance_m: Array
+    time: Array
+    trajectories: Array
+
+    def __len__(self) -> int:
+        return int(self.state_vectors.shape[0])
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        """The arrays, by name, as written to ``reference.npz``."""
+        return {
+            "state_vectors": self.state_vectors,
+            "spherical": self.spherical,
+            "controls": self.controls,
+            "source_index": self.source_index,
+            "miss_distance_m": self.miss_distance_m,
+            "time": self.time,
+            "trajectories": self.trajectories,
+        }
+
+
+@dataclass(frozen=True, eq=False)
+class AnnModel:
+    """A trained generator: its kind, network, what it was trained on and how."""
+
+    kind: str
+    network: Network
+    reference: Reference
+    inputs: tuple[str, ...]
+    outputs: tuple[str, ...]
+    target: dict[str, float]
+    desired_terminal: tuple[float, ...]
+    meta: dict[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        if self.kind not in KINDS:
+            raise MplcliError(f"unknown model kind {self.kind!r}; expected {', '.join(KINDS)}")
+
+    @property
+    def config_flags(self) -> bool:
+        """Continuous models: configuration as four on/off outputs instead of one number."""
+        return bool(self.meta.get("config_flags", False))
+
+    def identity(self) -> str:
+        """sha256 of the network's weights and training-data hash (names a model in runs)."""
+        h = hashlib.sha256(np.ascontiguousarray(self.network.params).tobytes())
+        h.update(self.network.data_sha256.encode())
+        h.update(self.kind.encode())
+        return h.hexdigest()
+
+
+def _json_path(path: Path) -> Path:
+    return path / "model.json" if path.suffix != ".json" else path
+
+
+def save_model(model: AnnModel, path: str | Path, extra_files: dict[str, bytes] | None = None
+               ) -> Path:  # fmt: skip
+    """Write ``model`` to the directory ``path`` (replacing an older model there)."""
+    out = Path(path)
+    parent = out.parent if str(out.parent) else Path(".")
+    if not parent.is_dir():
+        raise MplcliError(f"-o {out}: directory {parent} does not exist")
+    if out.exists() and not (out / "model.json").is_file():
+        raise MplcliError(f"-o {out}: exists and is not an ANN model directory; not replacing it")
+    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=parent))
+    try:
+        save_network(model.network, tmp / "network")
+        with (tmp / "reference.npz").open("wb") as fh:
+            np.savez(fh, **model.reference.arrays())  # type: ignore[arg-type]
+        meta = {
+            "format": FORMAT,
+            "version": FORMAT_VERSION,
+            "kind": model.kind,
+            "inputs": list(model.inputs),
+            "outputs": list(model.outputs),
+            "target": model.target,
+            "desired_terminal": list(model.desired_terminal),
+            "identity": model.identity(),
+            **model.meta,
+        }
+        (tmp / "model.json").write_text(json.dumps(meta, indent=2) + "\n")
+        for name, data in (extra_files or {}).items():
+            (tmp / name).write_bytes(data)
+        os.chmod(tmp, 0o755)
+        if out.exists():
+            old = Path(tempfile.mkdtemp(prefix=f".{out.name}.old.", dir=parent))
+            os.replace(out, old / "model")
+            os.replace(tmp, out)
+            shutil.rmtree(old, ignore_errors=True)
+        else:
+            os.replace(tmp, out)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    return out
+
+
+def load_model(path: str | Path) -> AnnModel:
+    """Read a model directory written by :func:`save_model` (or its ``model.json``)."""
+    p = Path(path)
+    if not p.exists():
+        raise MplcliError(f"{p}: no such model (train one with `mplcli train-ann RUN -o {p}`)")
+    json_path = _json_path(p)
+    root = json_path.parent
+    if not json_path.is_file():
+        hint = " (it looks like a campaign directory)" if (p / "manifest.json").is_file() else ""
+        raise MplcliError(f"{p}: not an ANN model directory, no model.json{hint}")
+    try:
+        meta = json.loads(json_path.read_text())
+    except (OSError, json.JSONDecodeError) as exc:
+        raise MplcliError(f"{json_path}: unreadable ({exc})") from None
+    if not isinstance(meta, dict) or meta.get("format") != FORMAT:
+        raise MplcliError(f"{json_path}: not an mplcli ANN model (format {FORMAT!r} expected)")
+    if meta.get("version") != FORMAT_VERSION:
+        raise MplcliError(f"{json_path}: model format version {meta.get('version')} unsupported")
+    network = load_network(root / "network.json")
+    ref_path = root / "reference.npz"
+    if not ref_path.is_file():
+        raise MplcliError(f"{ref_path}: missing")
+    with np.load(ref_path) as data:
+        try:
+            reference = Reference(**{k: data[k] for k in Reference.__dataclass_fields__})
+        except KeyError as exc:
+            raise MplcliError(f"{ref_path}: missing array {exc}") from None
+    core = {"format", "version", "kind", "inputs", "outputs", "target", "desired_terminal",
+            "identity"}  # fmt: skip
+    try:
+        model = AnnModel(
+            kind=str(meta["kind"]),
+            network=network,
+            reference=reference,
+            inputs=tuple(meta["inputs"]),
+            outputs=tuple(meta["outputs"]),
+            target={k: float(v) for k, v in meta["target"].items()},
+            desired_terminal=tuple(float(v) for v in meta["desired_terminal"]),
+            meta={k: v for k, v in meta.items() if k not in core},
+        )
+    except (KeyError, TypeError, ValueError) as exc:
+        raise MplcliError(f"{json_path}: incomplete model description ({exc})") from None
+    if network.architecture.n_inputs != len(model.inputs) or (
+        network.architecture.n_outputs != len(model.outputs)
+    ):
+        raise MplcliError(f"{json_path}: network shape does not match the listed inputs/outputs")
+    if meta.get("identity") not in (None, model.identity()):
+        raise MplcliError(f"{json_path}: the network files do not belong to this model.json")
+    return model

@@ -1,0 +1,195 @@
+"""Train an ANNTraG network on campaign runs: ``run(TrainConfig) -> TrainResult``."""
+
+from __future__ import annotations
+
+import io
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from mplcli.ann import datasets as ds
+from mplcli.ann.model import KINDS, AnnModel, save_model
+from mplcli.ann.runs import TrainingSet, load_runs
+from mplcli.errors import MplcliError
+from mplcli.nn import Architecture, EpochInfo, TrainOptions, TrainRecord, create_network, train
+from mplcli.nn.options import TRAINERS
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """Everything ``mplcli train-ann`` decides (see its ``--help`` for each option)."""
+
+    runs: tuple[str, ...]
+    kind: str
+    output: str
+    hidden: tuple[int, ...] = (200, 100)
+    trainer: str = "gdm"
+    epochs: int = 1000
+    seed: int = 0
+    performance: str = "mse"
+    learning_rate: float = 0.01
+    momentum: float = 0.9
+    val_fraction: float = 0.15
+    max_fail: int = 6
+    hidden_activation: str = "tansig"
+    output_activation: str = "purelin"
+    augment: int = 0
+    control_scale: float = 0.02
+    state_scale: float = 0.5
+    config_flags: bool = False
+    sample_s: float = 1.0
+    success_m: float = 10.0
+    success_mps: float = 5.0
+    progress: bool = True
+    runs_label: Sequence[str] = field(default=(), compare=False)
+
+    def __post_init__(self) -> None:
+        if self.kind not in KINDS:
+            raise MplcliError(f"--kind must be one of {', '.join(KINDS)}, not {self.kind!r}")
+        if self.trainer not in TRAINERS:
+            raise MplcliError(f"--trainer must be one of {', '.join(TRAINERS)}")
+        if not self.hidden or any(h < 1 for h in self.hidden):
+            raise MplcliError(f"--hidden needs positive layer sizes, got {self.hidden}")
+        if self.augment < 0:
+            raise MplcliError(f"--augment must be >= 0, got {self.augment}")
+        if self.augment and self.kind != "discrete":
+            raise MplcliError("--augment applies to --kind discrete only")
+        if self.config_flags and self.kind != "continuous":
+            raise MplcliError("--config-flags applies to --kind continuous only")
+        if not self.sample_s > 0:
+            raise MplcliError(f"--sample-step must be > 0, got {self.sample_s}")
+        if self.seed < 0:
+            raise MplcliError(f"--seed must be >= 0, got {self.seed}")
+
+    def options(self) -> TrainOptions:
+        """The network trainer's options."""
+        return TrainOptions(
+            trainer=self.trainer,
+            epochs=self.epochs,
+            performance=self.performance,
+            learning_rate=self.learning_rate,
+            momentum=self.momentum,
+            val_fraction=self.val_fraction,
+            max_fail=self.max_fail,
+        )
+
+
+@dataclass(frozen=True, eq=False)
+class TrainResult:
+    """A trained, saved model and how training went."""
+
+    model: AnnModel
+    record: TrainRecord
+    path: Path
+    n_states: int
+    n_samples: int
+    n_successful: int
+
+
+def desired_terminal(ts: TrainingSet, good: np.ndarray) -> tuple[float, ...]:
+    """The target point with the median touchdown velocity of the successful states."""
+    rows = good if good.any() else np.ones(len(ts), dtype=bool)
+    vel = np.median(ts.terminal[rows, 3:], axis=0)
+    t = ts.target
+    return (t["lonref"], t["latrefgd"], t["altref"], *(float(v) for v in vel))
+
+
+def _successful(ts: TrainingSet, cfg: TrainConfig) -> TrainingSet:
+    good = ts.successful(cfg.success_m, cfg.success_mps)
+    if not good.any():
+        raise MplcliError(
+            f"no trajectory in {', '.join(cfg.runs)} landed within {cfg.success_m:g} m and "
+            f"{cfg.success_mps:g} m/s; the {cfg.kind} network trains on successful ones only "
+            "(lower the bar with --success-m / --success-mps)"
+        )
+    return ts.subset(good)
+
+
+def build(cfg: TrainConfig, ts: TrainingSet, rng: np.random.Generator
+          ) -> tuple[ds.Dataset, TrainingSet, dict[str, object]]:  # fmt: skip
+    """The dataset of ``cfg.kind``, the states it refers to (classes) and model metadata."""
+    meta: dict[str, object] = {}
+    if cfg.kind == "discrete":
+        data = ds.discrete_dataset(ts, cfg.augment, cfg.control_scale, cfg.state_scale, rng)
+        return data, ts, meta
+    good = _successful(ts, cfg)
+    if cfg.kind == "continuous":
+        trajs = ds.refly(good, cfg.sample_s)
+        meta["config_flags"] = cfg.config_flags
+        return ds.continuous_dataset(good, trajs, cfg.config_flags), good, meta
+    x = good.state_vectors()
+    scale = np.where(x.std(axis=0) > 0, x.std(axis=0), 1.0)
+    width = ds.similarity_width(x, scale)
+    meta["similarity"] = {"scale": scale.tolist(), "width": width}
+    return ds.interpolated_dataset(good, scale, width), good, meta
+
+
+def run(cfg: TrainConfig) -> TrainResult:
+    """Load the runs, build the dataset, train, and save the model to ``cfg.output``."""
+    ts = load_runs(cfg.runs)
+    rng = np.random.default_rng(np.random.SeedSequence(cfg.seed))
+    data, states, meta = build(cfg, ts, rng)
+    good = ts.successful(cfg.success_m, cfg.success_mps)
+    arch = Architecture.feedforward(
+        len(data.inputs), cfg.hidden, len(data.outputs), cfg.hidden_activation,
+        cfg.output_activation,
+    )  # fmt: skip
+    if cfg.trainer == "lm" and data.y.size * arch.n_params * 8 > 2 * 1024**3:
+        raise MplcliError(
+            f"--trainer lm: the Jacobian of {data.y.size} errors x {arch.n_params} weights "
+            "needs more than 2 GiB; use gdm, lbfgs or pso, or a smaller --hidden"
+        )
+    net = create_network(arch, data.x, data.y, rng)
+    bar = None
+    if cfg.progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=cfg.epochs, unit="epoch", desc=f"train-ann {cfg.kind}")
+
+    def on_epoch(info: EpochInfo) -> None:
+        if bar is not None:
+            val = "-" if info.val_perf is None else f"{info.val_perf:.3e}"
+            bar.set_postfix_str(f"train {info.train_perf:.3e}, validation {val}", refresh=False)
+            bar.update(info.epoch - bar.n)
+
+    try:
+        net, record = train(net, data.x, data.y, cfg.options(), rng, callback=on_epoch)
+    finally:
+        if bar is not None:
+            bar.close()
+    reference = ds.build_reference(states, states.trajectories)
+    options = {k: v for k, v in asdict(cfg).items() if k not in ("runs", "output", "progress",
+                                                                  "runs_label")}  # fmt: skip
+    meta.update({
+        "training": {
+            "runs": list(ts.sources),
+            "states": len(ts),
+            "successful_states": int(good.sum()),
+            "reference_states": len(states),
+            "samples": int(data.x.shape[0]),
+            "options": options,
+            "record": {k: v for k, v in record.to_dict().items() if k != "val_indices"},
+        },
+    })  # fmt: skip
+    model = AnnModel(
+        kind=cfg.kind,
+        network=net,
+        reference=reference,
+        inputs=data.inputs,
+        outputs=data.outputs,
+        target=dict(ts.target),
+        desired_terminal=desired_terminal(ts, good),
+        meta=meta,
+    )
+    from mplcli.plots.nn import training_curve_figure
+
+    buf = io.BytesIO()
+    title = (
+        f"{cfg.kind} ANNTraG, {cfg.trainer}: {record.epochs} epochs, stopped by "
+        f"{record.stop_reason} ({record.n_train} train / {record.n_val} validation)"
+    )
+    training_curve_figure(record, title).savefig(buf, format="png", dpi=120)
+    path = save_model(model, cfg.output, {"training_curve.png": buf.getvalue()})
+    return TrainResult(model, record, path, len(ts), int(data.x.shape[0]), int(good.sum()))

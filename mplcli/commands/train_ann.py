@@ -1,0 +1,168 @@
+"""``mplcli train-ann``: train an ANNTraG reference-trajectory generator on campaign runs."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import click
+
+
+def _hidden(ctx: click.Context, param: click.Parameter, value: str) -> tuple[int, ...]:
+    try:
+        sizes = tuple(int(v) for v in value.split(",") if v.strip())
+    except ValueError:
+        raise click.BadParameter(f"expected comma-separated layer sizes, got {value!r}") from None
+    if not sizes or min(sizes) < 1:
+        raise click.BadParameter(f"expected positive layer sizes, got {value!r}")
+    return sizes
+
+
+@click.command("train-ann")
+@click.argument("runs", nargs=-1, required=True, type=click.Path(path_type=Path))
+@click.option(
+    "--kind",
+    required=True,
+    type=click.Choice(["discrete", "continuous", "interpolated"]),
+    help="discrete: 12 inputs -> 25 controls + class; continuous: 14 inputs -> 7 commands "
+    "per time step; interpolated: 6 inputs -> a weight per training state.",
+)
+@click.option(
+    "-o",
+    "--output",
+    required=True,
+    type=click.Path(path_type=Path),
+    help="Model directory to write (model.json, network, reference, training curve).",
+)
+@click.option(
+    "--hidden", default="200,100", show_default=True, callback=_hidden, help="Hidden layer sizes."
+)
+@click.option(
+    "--trainer",
+    type=click.Choice(["gdm", "lm", "pso", "lbfgs"]),
+    default="gdm",
+    show_default=True,
+    help="gdm: gradient descent with momentum; lm: Levenberg-Marquardt (small nets); "
+    "pso: particle swarm; lbfgs: quasi-Newton (large nets, fast).",
+)
+@click.option("--epochs", type=int, default=1000, show_default=True)
+@click.option(
+    "--seed",
+    type=int,
+    default=0,
+    show_default=True,
+    help="Seeds the weights, the validation split and the augmentation.",
+)
+@click.option(
+    "--performance", type=click.Choice(["mse", "sse", "msereg"]), default="mse", show_default=True
+)
+@click.option("--learning-rate", type=float, default=0.01, show_default=True, help="gdm.")
+@click.option("--momentum", type=float, default=0.9, show_default=True, help="gdm.")
+@click.option(
+    "--val-fraction",
+    type=float,
+    default=0.15,
+    show_default=True,
+    help="Share of the samples held out for early stopping (0: none).",
+)
+@click.option(
+    "--max-fail",
+    type=int,
+    default=6,
+    show_default=True,
+    help="Early stopping: epochs in a row without a better validation error.",
+)
+@click.option(
+    "--activation",
+    "hidden_activation",
+    type=click.Choice(["tansig", "logsig", "radbas", "purelin"]),
+    default="tansig",
+    show_default=True,
+    help="Hidden-layer transfer function.",
+)
+@click.option(
+    "--output-activation",
+    type=click.Choice(["tansig", "logsig", "radbas", "purelin"]),
+    default="purelin",
+    show_default=True,
+)
+@click.option(
+    "--augment",
+    type=int,
+    default=0,
+    show_default=True,
+    help="discrete: perturbed flights per state, labelled with where they landed.",
+)
+@click.option(
+    "--control-scale",
+    type=float,
+    default=0.02,
+    show_default=True,
+    help="discrete --augment: control perturbation, fraction of each range.",
+)
+@click.option(
+    "--state-scale",
+    type=float,
+    default=0.5,
+    show_default=True,
+    help="discrete --augment: initial-state perturbation, fraction of the spread.",
+)
+@click.option(
+    "--config-flags", is_flag=True, help="continuous: vehicle configuration as 4 on/off outputs."
+)
+@click.option(
+    "--sample-step",
+    "sample_s",
+    type=float,
+    default=1.0,
+    show_default=True,
+    help="continuous: seconds between training rows (trajectories are re-flown).",
+)
+@click.option(
+    "--success-m",
+    type=float,
+    default=10.0,
+    show_default=True,
+    help="A trajectory is successful within this miss distance ...",
+)
+@click.option(
+    "--success-mps",
+    type=float,
+    default=5.0,
+    show_default=True,
+    help="... and below this touchdown speed (continuous, interpolated train on successful ones).",
+)
+@click.option("--no-progress", is_flag=True, help="No progress bar.")
+def train_ann(runs: tuple[Path, ...], kind: str, output: Path, hidden: tuple[int, ...],
+              trainer: str, epochs: int, seed: int, performance: str, learning_rate: float,
+              momentum: float, val_fraction: float, max_fail: int, hidden_activation: str,
+              output_activation: str, augment: int, control_scale: float, state_scale: float,
+              config_flags: bool, sample_s: float, success_m: float, success_mps: float,
+              no_progress: bool) -> None:  # fmt: skip
+    """Train a neural reference-trajectory generator on the campaign directories RUN...
+
+    The training data are the runs' results.parquet and trajectories.parquet (from
+    `mplcli optimize`). Writes the model directory and its training-curve plot, and
+    prints where training stopped.
+    """
+    from mplcli.ann.train import TrainConfig, run
+
+    cfg = TrainConfig(
+        runs=tuple(str(r) for r in runs), kind=kind, output=str(output), hidden=hidden,
+        trainer=trainer, epochs=epochs, seed=seed, performance=performance,
+        learning_rate=learning_rate, momentum=momentum, val_fraction=val_fraction,
+        max_fail=max_fail, hidden_activation=hidden_activation,
+        output_activation=output_activation, augment=augment, control_scale=control_scale,
+        state_scale=state_scale, config_flags=config_flags, sample_s=sample_s,
+        success_m=success_m, success_mps=success_mps, progress=not no_progress,
+    )  # fmt: skip
+    result = run(cfg)
+    rec = result.record
+    sizes = result.model.network.architecture.sizes
+    val = "" if rec.best_val_perf is None else f", validation {rec.best_val_perf:.4g}"
+    click.echo(
+        f"{result.path}: {kind} network {'-'.join(map(str, sizes))}"
+        f" trained on {result.n_samples} samples from {result.n_states} states "
+        f"({result.n_successful} successful); {rec.trainer} stopped by {rec.stop_reason} after "
+        f"{rec.epochs} epochs, kept epoch {rec.best_epoch} ({rec.performance} train "
+        f"{rec.best_train_perf:.4g}{val}); curve: {result.path / 'training_curve.png'}"
+    )

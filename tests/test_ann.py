@@ -1,0 +1,178 @@
+"""ANNTraG end to end: a 3-state tiny-budget campaign, each network kind trained on it and
+run through evaluate-ann; bad inputs give clear errors."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+from click.testing import CliRunner
+
+from mplcli.ann.flight import fly_mpl
+from mplcli.ann.model import load_model
+from mplcli.ann.runs import SPHERICAL, load_run, load_runs, match_states
+from mplcli.campaign.config import load_config
+from mplcli.campaign.runner import RunSpec, run_campaign
+from mplcli.cli import cli
+from mplcli.errors import MplcliError
+from mplcli.pipeline.states import load_states
+
+TINY = {"pso": {"particles": 6, "epochs": 3}}
+EVERY = ["--success-m", "1e9", "--success-mps", "1e9"]  # a tiny campaign has no successes
+
+
+@pytest.fixture(scope="module")
+def campaign(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """Three bundled handoff states, optimized with a 6-particle, 3-epoch swarm."""
+    states, _ = load_states(None)
+    table = states.iloc[[0, 1, 2]].reset_index(drop=True)
+    table["source_index"] = np.array([0, 1, 2], dtype=np.int64)
+    out = tmp_path_factory.mktemp("campaign") / "run"
+    run_campaign(RunSpec(out, load_config(overrides=TINY), seed=3), table, "3 states",
+                 progress=False)  # fmt: skip
+    return out
+
+
+def _invoke(*args: str) -> tuple[int, str]:
+    result = CliRunner().invoke(cli, list(args), catch_exceptions=False)
+    return result.exit_code, result.output
+
+
+def _train(campaign: Path, out: Path, kind: str, *extra: str) -> Path:
+    code, text = _invoke("train-ann", str(campaign), "--kind", kind, "--hidden", "6",
+                         "--trainer", "lbfgs", "--epochs", "15", "--seed", "1", "-o", str(out),
+                         "--no-progress", *extra)  # fmt: skip
+    assert code == 0, text
+    assert (out / "model.json").is_file() and (out / "training_curve.png").is_file()
+    return out
+
+
+def test_training_set_keeps_missed_states_with_where_they_ended(campaign: Path) -> None:
+    ts = load_run(campaign)
+    results = pd.read_parquet(campaign / "results.parquet")
+    assert len(ts) == 3  # all three, however far they missed
+    flown = fly_mpl(ts.initial, ts.controls, ts.target, record=False)
+    np.testing.assert_allclose(flown.miss_distance_m, results["miss_distance_m"], rtol=1e-9)
+    # the terminal labels are where each trajectory really ended
+    np.testing.assert_allclose(ts.terminal[:, 2], flown.final["gdalt"], rtol=1e-12)
+    np.testing.assert_allclose(ts.terminal[:, :2], flown.final[["long", "gdlat"]], rtol=1e-12)
+
+
+def test_discrete_trains_and_evaluates_on_held_out_states(campaign: Path, tmp_path: Path) -> None:
+    model_dir = _train(campaign, tmp_path / "disc", "discrete", "--augment", "4")
+    model = load_model(model_dir)
+    assert model.inputs[:6] == tuple(f"initial_{c}" for c in ("long", "gdlat", "gdalt", "ur", "vr",
+                                                              "wr"))  # fmt: skip
+    assert len(model.outputs) == 26 and model.outputs[-1] == "class"
+    meta = json.loads((model_dir / "model.json").read_text())
+    assert 3 < meta["training"]["samples"] <= 3 + 3 * 4  # the states plus augmented flights
+    out = tmp_path / "eval"
+    code, text = _invoke("evaluate-ann", str(model_dir), "--n", "4", "--seed", "2", "--out",
+                         str(out), "--no-progress", "--plots", "1")  # fmt: skip
+    assert code == 0, text
+    assert "<= 100m" in text and "touchdown speed" in text
+    res = pd.read_parquet(out / "results.parquet")
+    assert len(res) == 4 and np.isfinite(res["miss_distance_m"]).all()
+    # held out: none of the evaluated states is a training state
+    train = load_run(campaign).initial
+    assert not match_states(res.rename(columns={f"initial_{c}": c for c in SPHERICAL}), train).any()
+    assert not set(res["source_index"]) & {0, 1, 2}
+    # the reported misses are those of the reported controls, flown again
+    states = res.rename(columns={f"initial_{c}": c for c in (*SPHERICAL, "ur", "vr", "wr")})
+    again = fly_mpl(states, res[list(model.outputs[:25])].to_numpy(), model.target, record=False)
+    np.testing.assert_allclose(again.miss_distance_m, res["miss_distance_m"], rtol=1e-9)
+    summary = json.loads((out / "summary.json").read_text())
+    table = summary["miss_table_percent"]
+    assert table["<= 10m"] <= table["<= 100m"] <= table["<= 1km"]
+    assert table["<= 1km"] + table["> 1km"] == pytest.approx(100.0)
+    assert (out / "miss_table.png").is_file() and list(out.glob("trajectory_*.png"))
+    # a rerun resumes: nothing to redo, same table
+    code, _ = _invoke("evaluate-ann", str(model_dir), "--n", "4", "--seed", "2", "--out",
+                      str(out), "--no-progress", "--plots", "0")  # fmt: skip
+    assert code == 0
+    pd.testing.assert_frame_equal(pd.read_parquet(out / "results.parquet"), res)
+
+
+def test_continuous_flies_the_generic_deck_open_loop(campaign: Path, tmp_path: Path) -> None:
+    model_dir = _train(campaign, tmp_path / "cont", "continuous", "--config-flags",
+                       "--sample-step", "5", *EVERY)  # fmt: skip
+    model = load_model(model_dir)
+    assert model.outputs == ("bnkang", "bnkdot", "alpha", "beta", "eta", "free_fall", "chute",
+                             "parafoil", "engine", "class")  # fmt: skip
+    out = tmp_path / "eval"
+    code, text = _invoke("evaluate-ann", str(model_dir), "--n", "2", "--out", str(out),
+                         "--no-progress", "--plots", "1")  # fmt: skip
+    assert code == 0, text
+    res = pd.read_parquet(out / "results.parquet")
+    traj = pd.read_parquet(out / "trajectories.parquet")
+    assert len(res) == 2 and set(res["flight_status"]) <= {"landed", "maxtim", "altmin", "nan"}
+    assert set(traj["config"].unique()) <= {0, 1, 2, 3}
+    for _, flown in traj.groupby("state"):
+        rank = np.array([2, 0, 1, 3])[flown["config"].to_numpy()]
+        assert (np.diff(rank) >= 0).all()  # latched: chute -> parafoil -> free fall -> engine
+        assert (np.diff(flown["time"].to_numpy()) > 0).all()
+
+
+def test_interpolated_superposes(campaign: Path, tmp_path: Path) -> None:
+    model_dir = _train(campaign, tmp_path / "interp", "interpolated", *EVERY)
+    assert load_model(model_dir).outputs == ("weight_0", "weight_1", "weight_2")
+    out = tmp_path / "eval"
+    code, text = _invoke("evaluate-ann", str(model_dir), "--n", "2", "--out", str(out),
+                         "--no-progress", "--plots", "0")  # fmt: skip
+    assert code == 0, text
+    res = pd.read_parquet(out / "results.parquet")
+    assert ((res["weight_max"] > 0) & (res["weight_max"] <= 1)).all()
+    assert ((res["weights_effective"] >= 1) & (res["weights_effective"] <= 3 + 1e-9)).all()
+
+
+def test_bad_inputs_give_clear_errors(campaign: Path, tmp_path: Path) -> None:
+    with pytest.raises(MplcliError, match="no such campaign directory"):
+        load_runs([tmp_path / "nowhere"])
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    with pytest.raises(MplcliError, match="no manifest.json"):
+        load_runs([empty])
+    half = tmp_path / "half"
+    half.mkdir()
+    (half / "manifest.json").write_text((campaign / "manifest.json").read_text())
+    with pytest.raises(MplcliError, match="no results.parquet"):
+        load_runs([half])
+    moved = tmp_path / "moved"
+    moved.mkdir()
+    for name in ("results.parquet", "trajectories.parquet"):
+        (moved / name).write_bytes((campaign / name).read_bytes())
+    manifest = json.loads((campaign / "manifest.json").read_text())
+    manifest["config"]["target"]["lonref"] += 0.1
+    (moved / "manifest.json").write_text(json.dumps(manifest))
+    with pytest.raises(MplcliError, match="target"):
+        load_runs([campaign, moved])
+    code, text = _invoke("train-ann", str(campaign), "--kind", "nonsense", "-o", "x")
+    assert code == 2 and "nonsense" in text
+    with pytest.raises(MplcliError, match="no trajectory .* landed within"):
+        from mplcli.ann.train import TrainConfig, run
+
+        run(TrainConfig(runs=(str(campaign),), kind="continuous", output=str(tmp_path / "m"),
+                        success_m=1e-6, progress=False))  # fmt: skip
+    # a campaign directory is not a model
+    with pytest.raises(MplcliError, match="not an ANN model directory.*campaign"):
+        load_model(campaign)
+    # an evaluation directory belongs to one model
+    a = _train(campaign, tmp_path / "a", "discrete")
+    b = _train(campaign, tmp_path / "b", "discrete", "--seed", "2")
+    out = tmp_path / "eval"
+    code, _ = _invoke("evaluate-ann", str(a), "--n", "1", "--out", str(out), "--no-progress",
+                      "--plots", "0")  # fmt: skip
+    assert code == 0
+    from mplcli.ann.evaluate import EvalConfig
+    from mplcli.ann.evaluate import run as evaluate
+
+    with pytest.raises(MplcliError, match="different model"):
+        evaluate(EvalConfig(model=str(b), out=str(out), n=1, progress=False, plots=0))
+    # warm starts need the campaign's target and a model that gives 25 controls
+    from mplcli.ann.warmstart import check_model
+
+    with pytest.raises(MplcliError, match="trained for target"):
+        check_model(load_model(a), {"lonref": 0.0, "latrefgd": 0.0, "altref": 0.0})
