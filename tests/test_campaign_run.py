@@ -201,4 +201,6 @@ def test_closest_glide_tells_reachable_from_overshot_states() -> None:
     overshot = closest_glide(past, config, epochs=15)
     assert reachable["closest_m"] < 500.0
     assert overshot["closest_m"] > 2000.0
-    assert straight_glide_reach(past, config)["margin_m"] > 0  # not "too far": too close
+    reach = straight_glide_reach(past, config)
+    assert reach["reach_m"] > reach["target_distance_m"]  # not too far: overshot
+    assert reach["target_ahead_m"] < reach["firewire_ahead_m"]

@@ -51,8 +51,8 @@ class SwarmSettings:
             raise MplcliError("[pso] inertia_end_fraction must be in (0, 1]")
         if not 0 < self.max_velocity_fraction <= 1:
             raise MplcliError("[pso] max_velocity_fraction must be in (0, 1]")
-        if self.restart_stall_epochs is not None and self.restart_stall_epochs < 1:
-            raise MplcliError("[pso] restart_stall_epochs must be >= 1")
+        if self.restart_stall_epochs is not None and self.restart_stall_epochs < 0:
+            raise MplcliError("[pso] restart_stall_epochs must be >= 0 (0: no restarts)")
 
     def options(self, space: ControlSpace) -> PSOOptions:
         """The :class:`~mplcli.pso.PSOOptions` of one state's run over ``space``."""

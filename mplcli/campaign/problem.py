@@ -53,6 +53,7 @@ class StateTask:
     state: Mapping[str, float]
     seed_entropy: int
     config: CampaignConfig
+    seed_positions: tuple[tuple[float, ...], ...] | None = None  # first particles (warm start)
 
     def seed_sequence(self) -> np.random.SeedSequence:
         """The state's stream: ``SeedSequence(seed, spawn_key=(state_id,))``."""
@@ -139,8 +140,15 @@ class SwarmRun:
     restarts: int
 
 
-def run_swarm(cost: SwarmCost, config: CampaignConfig, rng: np.random.Generator) -> SwarmRun:
-    """Run the state's PSO; with ``restart_stall_epochs`` set, restart stalled swarms.
+def run_swarm(
+    cost: SwarmCost,
+    config: CampaignConfig,
+    rng: np.random.Generator,
+    seed_positions: Array | None = None,
+) -> SwarmRun:
+    """Run the state's PSO; with ``restart_stall_epochs`` (> 0), restart stalled swarms.
+
+    ``seed_positions`` (a warm start) replace the first particles of the first swarm.
 
     A restart draws a fresh swarm from the same generator, with the best position so far
     as its first particle, and runs for the epochs left. The run ends at the goal or when
@@ -148,8 +156,8 @@ def run_swarm(cost: SwarmCost, config: CampaignConfig, rng: np.random.Generator)
     """
     swarm = config.swarm
     base = config.pso_options()
-    if swarm.restart_stall_epochs is None:
-        r = optimize(cost, base, rng=rng)
+    if not swarm.restart_stall_epochs:  # None or 0: one run
+        r = optimize(cost, base, rng=rng, seed_positions=seed_positions)
         return SwarmRun(r.best_position, r.best_value, r.epochs, r.evaluations, r.stop_reason, 0)
     left, used, evaluations, restarts = swarm.epochs, 0, 0, 0
     best: Array | None = None
@@ -157,7 +165,7 @@ def run_swarm(cost: SwarmCost, config: CampaignConfig, rng: np.random.Generator)
     reason = "max_epochs"
     while left > 0:
         opts = replace(base, max_epochs=left, stall_epochs=swarm.restart_stall_epochs)
-        seeds = None if best is None else best[None, :]
+        seeds = seed_positions if best is None else best[None, :]
         r = optimize(cost, opts, rng=rng, seed_positions=seeds)
         used += r.epochs
         evaluations += r.evaluations
@@ -178,7 +186,8 @@ def solve_state(task: StateTask) -> StateOutcome:
     config = task.config
     program = state_program(task.state, config)
     cost = SwarmCost(program, config)
-    result = run_swarm(cost, config, np.random.default_rng(task.seed_sequence()))
+    seeds = None if task.seed_positions is None else np.array(task.seed_positions, dtype=float)
+    result = run_swarm(cost, config, np.random.default_rng(task.seed_sequence()), seeds)
 
     best = result.best_position
     title = f"state_{task.state_id:03d}.inp"

@@ -41,7 +41,7 @@ import tempfile
 import time
 from collections.abc import Callable, Generator, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from datetime import UTC, datetime
 from importlib import resources
 from pathlib import Path
@@ -299,6 +299,8 @@ def run_campaign(
     states_label: str,
     progress: bool = True,
     on_state_done: Callable[[StateOutcome], None] | None = None,
+    seed_positions: Sequence[np.ndarray] | None = None,
+    seeds_label: str | None = None,
 ) -> CampaignResult:
     """Optimize every state not yet done, writing each the moment it finishes.
 
@@ -314,12 +316,20 @@ def run_campaign(
         Show a tqdm bar (states done, best miss so far, time left) on stderr.
     on_state_done
         Called after each state's files are written (tests use it to interrupt a run).
+    seed_positions, seeds_label
+        A warm start: per state, ``(k, 25)`` controls for the first particles of its swarm
+        (they enter the manifest identity by hash), and how the manifest names them.
     """
     start = time.perf_counter()
     out = spec.out_dir
     tasks = state_tasks(states, spec.config, spec.seed)
     states_sha = states_digest(states)
     identity = _identity(spec, states_sha, len(tasks))
+    if seed_positions is not None:
+        seeds = [tuple(map(tuple, np.asarray(s, dtype=float))) for s in seed_positions]
+        tasks = [replace(t, seed_positions=s) for t, s in zip(tasks, seeds, strict=True)]
+        blob = np.concatenate([np.asarray(s, dtype=float).ravel() for s in seed_positions])
+        identity["warm_start_sha256"] = hashlib.sha256(blob.tobytes()).hexdigest()
     manifest: dict[str, Any] = {
         "kind": "mplcli optimize campaign",
         "identity": identity,
@@ -335,6 +345,7 @@ def run_campaign(
             "numpy": np.__version__,
         },  # fmt: skip
         "run": {"executor": spec.executor, "workers": spec.workers},
+        "warm_start": seeds_label if seed_positions is not None else None,
         "status": "running",
     }
     done = _prepare(spec, identity, manifest)

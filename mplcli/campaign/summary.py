@@ -1,17 +1,19 @@
 """What ``mplcli report`` says about a campaign: Table 3, touchdown and propellant statistics,
 the worst states and why, each with a reachability check.
 
-Reachability: a state whose target lies farther from its handoff point than the lander can
-travel cannot reach it whatever the controls. The farthest the lander can get is bounded
-by a straight glide: banking tilts the parafoil's lift (L/D = 1) off the vertical, so a
-turn both shortens the horizontal distance flown per metre of altitude lost (by cos bank)
-and sinks faster; the earliest firewire (the lower bound of ``t1``) gives the most glide
-altitude. :func:`straight_glide_reach` flies that straight glide (firewire at the earliest
-time, every bank and bank rate zero) to the jettison and measures how far from the handoff
-point it got. The powered descent that follows starts at ~1000 m with the parafoil's
-~45 m/s of horizontal speed and must brake to zero, which adds at most ~1 km (generously:
-braking from 45 m/s at 1 m/s^2 covers 1 km). A state with ``target distance > reach +
-1 km`` is out of reach.
+Reachability, for the states that miss. Two ways a target can be out of reach:
+
+- *too far*: farther than a straight glide can get. Banking tilts the parafoil's lift
+  (L/D = 1) off the vertical, so a turn shortens the distance flown per metre of altitude
+  and sinks faster; the earliest firewire (the lower bound of ``t1``) gives the most glide
+  altitude. :func:`straight_glide_reach` flies that glide (every bank zero) to the
+  jettison; the powered descent adds at most what it can divert.
+- *overshot*: the ballistic chute carries the lander 2.5-4 km along its handoff velocity
+  before the earliest firewire, and turning back at the 60 deg bank limit costs most of
+  the altitude left. :func:`closest_glide` searches the glide controls alone (a PSO in 10
+  dimensions on one smooth objective: the jettison point's distance to the target); when
+  even that ends farther from the target than the longest powered divert any state of the
+  campaign flew (:func:`powered_travel_m`), the target is out of reach.
 """
 
 from __future__ import annotations
@@ -32,8 +34,8 @@ SEED_TABLE3: dict[str, float] = {"<= 10 m": 86.8, "<= 100 m": 89.5, "<= 1 km": 9
 GO = 3.718
 #: The controls that shape the glide (everything before the jettison).
 GLIDE_CONTROLS = ("t1", "t2", "t3", "t4", "b1", "b2", "b3", "br1", "br2", "br3")
-#: Horizontal distance the powered descent can add beyond the glide (m), see above.
-POWERED_REACH_M = 1000.0
+#: Powered divert assumed when a campaign's own longest one is not known (m).
+POWERED_REACH_M = 2000.0
 
 
 def load_run(run_dir: str | Path) -> dict[str, Any]:
@@ -139,11 +141,14 @@ def _why_not(row: pd.Series) -> str:
 
 
 def straight_glide_reach(state: Mapping[str, float], config: Any) -> dict[str, float]:
-    """How far a straight glide with the earliest firewire gets (see the module docstring).
+    """A straight glide with the earliest firewire, flown (see the module docstring).
 
-    Returns ``target_distance_m`` (handoff point to target, horizontal), ``reach_m``
-    (handoff point to the straight glide's jettison point) and ``margin_m`` =
-    reach + powered reach - target distance (negative: out of reach).
+    Returns ``target_distance_m`` (handoff point to target, horizontal),
+    ``target_ahead_m`` (the target's coordinate along the handoff velocity's azimuth: how
+    far ahead of the handoff it lies; negative: behind), ``firewire_ahead_m`` (the same
+    coordinate of the earliest firewire point: how far the ballistic chute carries the
+    lander before the parafoil can steer) and ``reach_m`` (handoff point to the straight
+    glide's jettison point: the farthest the glide can go).
     """
     from mplcli.campaign.controls import NAMES, control_space, render_state_text
     from mplcli.campaign.cost import local_offsets_m
@@ -157,23 +162,30 @@ def straight_glide_reach(state: Mapping[str, float], config: Any) -> dict[str, f
     for name in ("b1", "b2", "b3", "br1", "br2", "br3"):
         x[idx[name]] = 0.0
     flown = fly(compile_deck(parse_text(render_state_text(state, x, config.target), "reach.inp")))
+    az = math.radians(state["azvelr"])
+
+    def offsets(at: Mapping[str, float]) -> tuple[float, float]:
+        n, e = local_offsets_m(np.array([at["gdlat"]]), np.array([at["long"]]), config.target)
+        return float(n[0]), float(e[0])
+
+    n0, e0 = offsets(state)
+
+    def ahead(at: Mapping[str, float] | None) -> float:
+        if at is None:
+            return 0.0
+        n, e = offsets(at)
+        return (n - n0) * math.cos(az) + (e - e0) * math.sin(az)
+
     jett = flown.state_at(250.0)
-    north, east = local_offsets_m(
-        np.array([state["gdlat"]]), np.array([state["long"]]), config.target
-    )
-    target_distance = math.hypot(float(north[0]), float(east[0]))
-    if jett is None:
-        return {
-            "target_distance_m": target_distance,
-            "reach_m": 0.0,
-            "margin_m": POWERED_REACH_M - target_distance,
-        }
-    jn, je = local_offsets_m(np.array([jett["gdlat"]]), np.array([jett["long"]]), config.target)
-    reach = math.hypot(float(jn[0] - north[0]), float(je[0] - east[0]))
+    reach = 0.0
+    if jett is not None:
+        jn, je = offsets(jett)
+        reach = math.hypot(jn - n0, je - e0)
     return {
-        "target_distance_m": target_distance,
+        "target_distance_m": math.hypot(n0, e0),
+        "target_ahead_m": -n0 * math.cos(az) - e0 * math.sin(az),
+        "firewire_ahead_m": ahead(flown.state_at(25.0)),
         "reach_m": reach,
-        "margin_m": reach + POWERED_REACH_M - target_distance,
     }
 
 
@@ -246,6 +258,34 @@ def powered_travel_m(trajectories: pd.DataFrame, target: Mapping[str, float]) ->
     return longest
 
 
+def reach_verdict(reach: Mapping[str, float]) -> str:
+    """``too far``, ``out of reach`` (closest glide + longest powered divert > 10 m) or
+    ``reachable`` (the search fell short)."""
+    travel = reach.get("powered_travel_m", POWERED_REACH_M)
+    if reach["target_distance_m"] > reach["reach_m"] + travel:
+        return "too far"
+    if "closest_m" in reach and reach["closest_m"] - travel > 10.0:
+        return "out of reach"
+    return "reachable"
+
+
+def _reach_text(reach: Mapping[str, float]) -> str:
+    km = 1000.0
+    text = (
+        f"\n      target {reach['target_distance_m'] / km:.2f} km from the handoff, "
+        f"{reach['target_ahead_m'] / km:.2f} km ahead along its velocity; the ballistic "
+        f"chute carries the lander {reach['firewire_ahead_m'] / km:.2f} km ahead before the "
+        f"earliest firewire; straight-glide reach {reach['reach_m'] / km:.2f} km"
+    )
+    if "closest_m" in reach:
+        text += (
+            f"\n      closest glide (PSO on the glide controls alone): jettison "
+            f"{reach['closest_m'] / km:.2f} km from the target; longest powered divert in "
+            f"this campaign {reach['powered_travel_m'] / km:.2f} km"
+        )
+    return text + f": {reach_verdict(reach)}"
+
+
 def format_report(summary: Mapping[str, Any]) -> str:
     """The report as text."""
     run = summary["run"]
@@ -275,21 +315,7 @@ def format_report(summary: Mapping[str, Any]) -> str:
     lines += ["", "worst states:"]
     for w in summary["worst"]:
         reach = w.get("reach")
-        extra = ""
-        if reach is not None:
-            verdict = "out of reach" if reach["margin_m"] < 0 else "not too far"
-            extra = (
-                f"\n      target {reach['target_distance_m'] / 1000:.2f} km from the handoff; "
-                f"straight-glide reach {reach['reach_m'] / 1000:.2f} km (+1 km powered): "
-                f"{verdict}"
-            )
-            if "closest_m" in reach:
-                extra += (
-                    f"\n      the closest glide (a PSO on the glide controls alone) reaches the "
-                    f"jettison {reach['closest_m'] / 1000:.2f} km from the target; the "
-                    f"powered descents of this campaign moved the lander at most "
-                    f"{reach['powered_travel_m'] / 1000:.2f} km"
-                )
+        extra = _reach_text(reach) if reach is not None else ""
         lines.append(
             f"  state {w['state_id']:3d} (source {w['source_index']}): miss "
             f"{w['miss_distance_m']:.3g} m at {w['touchdown_speed_mps']:.3g} m/s, "
