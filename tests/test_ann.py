@@ -176,3 +176,33 @@ def test_bad_inputs_give_clear_errors(campaign: Path, tmp_path: Path) -> None:
 
     with pytest.raises(MplcliError, match="trained for target"):
         check_model(load_model(a), {"lonref": 0.0, "latrefgd": 0.0, "altref": 0.0})
+
+
+def test_warm_start_seeds_the_first_particles(campaign: Path, tmp_path: Path) -> None:
+    from mplcli.ann.warmstart import evaluations_to, seed_positions
+    from mplcli.campaign.problem import SwarmCost, state_program
+
+    model_dir = _train(campaign, tmp_path / "disc", "discrete")
+    model = load_model(model_dir)
+    states, _ = load_states(None)
+    table = states.iloc[[10]].reset_index(drop=True)
+    states_file = tmp_path / "one.parquet"
+    table.to_parquet(states_file)
+    config = load_config(overrides=TINY)
+    seeds = seed_positions(model, table, 3, bounds=config.space.arrays())
+    lower, upper = config.space.arrays()
+    assert seeds[0].shape == (3, 25) and (seeds[0] >= lower).all() and (seeds[0] <= upper).all()
+    out = tmp_path / "warm"
+    code, text = _invoke("optimize", str(states_file), "--out", str(out), "--particles", "6",
+                         "--epochs", "2", "--workers", "1", "--quiet", "--warm-start",
+                         str(model_dir), "--warm-start-seeds", "3")  # fmt: skip
+    assert code == 0, text
+    manifest = json.loads((out / "manifest.json").read_text())
+    assert str(model_dir) in manifest["warm_start"] and "warm_start_sha256" in manifest["identity"]
+    # the network's own controls are particle 1 of epoch 0: the swarm starts no worse
+    state = {k: float(table[k].iloc[0]) for k in SPHERICAL}
+    seed_cost = SwarmCost(state_program(state, config), config).breakdowns(seeds[0][:1])[0].cost
+    first = pd.read_parquet(out / "convergence.parquet")["best_cost"].iloc[0]
+    assert first <= seed_cost
+    history = [(1.0, 50.0, 0.0, 24), (1.0, 9.0, 0.0, 48), (1.0, 3.0, 0.0, 72)]
+    assert evaluations_to(history, 10.0) == 48 and evaluations_to(history, 1.0) is None

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -183,3 +184,17 @@ def summarize(table: pd.DataFrame, budget: int) -> dict[str, float]:
         "median_ratio": float(np.median(cold)) / max(float(np.median(warm)), 1.0),
         "mean_ratio": float(np.mean(cold)) / max(float(np.mean(warm)), 1.0),
     }
+
+
+def warm_start_seeds(
+    model_path: str | Path, states: pd.DataFrame, config: CampaignConfig, count: int, seed: int
+) -> tuple[list[Array], str]:
+    """What ``mplcli optimize --warm-start MODEL`` hands the campaign: per-state seed
+    particles inside the campaign's box, and a label for its manifest."""
+    from mplcli.ann.model import load_model
+
+    model = load_model(model_path)
+    check_model(model, config.target)
+    rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(2**31,)))
+    seeds = seed_positions(model, states, count, rng=rng, bounds=config.space.arrays())
+    return seeds, f"{model_path} ({model.kind} ANNTraG {model.identity()[:12]}, {count} seeds)"

@@ -56,6 +56,15 @@ import click
     help="Start over when --out holds a campaign with another configuration.",
 )
 @click.option("--quiet", is_flag=True, help="No progress bar.")
+@click.option(
+    "--warm-start",
+    type=click.Path(path_type=Path),
+    help="ANN model (mplcli train-ann, discrete or interpolated) whose controls seed the "
+    "first particles of each swarm.",
+)
+@click.option(
+    "--warm-start-seeds", type=int, default=4, show_default=True, help="Particles seeded per swarm."
+)
 def optimize(
     states: Path | None,
     out_dir: Path,
@@ -69,6 +78,8 @@ def optimize(
     limit: int | None,
     force: bool,
     quiet: bool,
+    warm_start: Path | None,
+    warm_start_seeds: int,
 ) -> None:
     """Optimize the 25 MPL controls for every state in STATES (Parquet or CSV).
 
@@ -102,7 +113,13 @@ def optimize(
         executor = "dask"
     n_workers = workers if workers is not None else min(os.cpu_count() or 1, len(table))
     spec = RunSpec(out_dir, config, seed, n_workers, executor, scheduler, force)
-    result = run_campaign(spec, table, label, progress=not quiet)
+    seeds, seeds_label = None, None
+    if warm_start is not None:
+        from mplcli.ann.warmstart import warm_start_seeds as ann_seeds
+
+        seeds, seeds_label = ann_seeds(warm_start, table, config, warm_start_seeds, seed)
+    result = run_campaign(spec, table, label, progress=not quiet, seed_positions=seeds,
+                          seeds_label=seeds_label)  # fmt: skip
     res = result.results
     within = int((res["miss_distance_m"] <= 10.0).sum()) if len(res) else 0
     click.echo(
