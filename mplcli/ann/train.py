@@ -42,6 +42,7 @@ class TrainConfig:
     sample_s: float = 1.0
     success_m: float = 10.0
     success_mps: float = 5.0
+    similarity_width: float = 1.0
     progress: bool = True
     runs_label: Sequence[str] = field(default=(), compare=False)
 
@@ -62,6 +63,8 @@ class TrainConfig:
             raise MplcliError(f"--sample-step must be > 0, got {self.sample_s}")
         if self.seed < 0:
             raise MplcliError(f"--seed must be >= 0, got {self.seed}")
+        if not self.similarity_width > 0:
+            raise MplcliError(f"--similarity-width must be > 0, got {self.similarity_width}")
 
     def options(self) -> TrainOptions:
         """The network trainer's options."""
@@ -121,7 +124,7 @@ def build(cfg: TrainConfig, ts: TrainingSet, rng: np.random.Generator
         return ds.continuous_dataset(good, trajs, cfg.config_flags), good, meta
     x = good.state_vectors()
     scale = np.where(x.std(axis=0) > 0, x.std(axis=0), 1.0)
-    width = ds.similarity_width(x, scale)
+    width = cfg.similarity_width * ds.similarity_width(x, scale)
     meta["similarity"] = {"scale": scale.tolist(), "width": width}
     return ds.interpolated_dataset(good, scale, width), good, meta
 

@@ -131,13 +131,21 @@ def _hidden(ctx: click.Context, param: click.Parameter, value: str) -> tuple[int
     show_default=True,
     help="... and below this touchdown speed (continuous, interpolated train on successful ones).",
 )
+@click.option(
+    "--similarity-width",
+    type=float,
+    default=1.0,
+    show_default=True,
+    help="interpolated: kernel width, in units of the median distance between neighbouring "
+    "training states (small: nearest neighbour; large: broad averages).",
+)
 @click.option("--no-progress", is_flag=True, help="No progress bar.")
 def train_ann(runs: tuple[Path, ...], kind: str, output: Path, hidden: tuple[int, ...],
               trainer: str, epochs: int, seed: int, performance: str, learning_rate: float,
               momentum: float, val_fraction: float, max_fail: int, hidden_activation: str,
               output_activation: str, augment: int, control_scale: float, state_scale: float,
               config_flags: bool, sample_s: float, success_m: float, success_mps: float,
-              no_progress: bool) -> None:  # fmt: skip
+              similarity_width: float, no_progress: bool) -> None:  # fmt: skip
     """Train a neural reference-trajectory generator on the campaign directories RUN...
 
     The training data are the runs' results.parquet and trajectories.parquet (from
@@ -153,7 +161,8 @@ def train_ann(runs: tuple[Path, ...], kind: str, output: Path, hidden: tuple[int
         max_fail=max_fail, hidden_activation=hidden_activation,
         output_activation=output_activation, augment=augment, control_scale=control_scale,
         state_scale=state_scale, config_flags=config_flags, sample_s=sample_s,
-        success_m=success_m, success_mps=success_mps, progress=not no_progress,
+        success_m=success_m, success_mps=success_mps, similarity_width=similarity_width,
+        progress=not no_progress,
     )  # fmt: skip
     result = run(cfg)
     rec = result.record

@@ -77,10 +77,14 @@ def miss_figure(results: pd.DataFrame, title: str) -> Figure:
     ax1.hist(miss, bins=edges, color="tab:blue", edgecolor="white")
     ax1.set_xscale("log")
     n = len(miss)
+    lines = []
     for c in (10.0, 100.0, 1000.0):
         ax1.axvline(c, color="0.3", linestyle="--", linewidth=1.0)
-        ax1.text(c, ax1.get_ylim()[1] * 0.95, f" <= {c:g} m: {100 * np.mean(miss <= c):.1f}%",
-                 fontsize=8, va="top")  # fmt: skip
+        lines.append(f"<= {c:g} m: {100 * np.mean(miss <= c):5.1f}%")
+    lines.append(f"> 1000 m: {100 * np.mean(miss > 1000.0):5.1f}%")
+    box = {"facecolor": "white", "alpha": 0.8, "edgecolor": "0.7"}
+    ax1.text(0.02, 0.97, "\n".join(lines), transform=ax1.transAxes, va="top", fontsize=9,
+             family="monospace", bbox=box)  # fmt: skip
     ax1.set_xlabel("miss distance [m]")
     ax1.set_ylabel("states")
     ax1.set_title(f"miss distance ({n} states)", fontsize=10)
