@@ -10,6 +10,7 @@ import click
 BENCHES: dict[str, str] = {
     "pso": "mplcli.commands.bench_pso:bench_pso",
     "engine": "mplcli.commands.bench_engine:bench_engine",
+    "warm-start": "mplcli.commands.bench_ann:bench_warm_start",
 }
 
 
