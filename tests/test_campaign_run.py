@@ -185,9 +185,10 @@ def test_stalled_swarms_restart_until_the_epochs_are_used() -> None:
         return np.ones(x.shape[0])
 
     run = run_swarm(flat, config, np.random.default_rng(0))  # type: ignore[arg-type]
-    # each run stops after 2 epochs without change: 5 runs of 2 epochs, 4 restarts
-    assert (run.epochs, run.restarts, run.stop_reason) == (10, 4, "stagnation")
-    assert run.evaluations == sum(calls) == 5 * 4 + 10 * 4
+    # a run stops once its best has not fallen by 5 % over 2 epochs: after 3 epochs
+    # (epochs 3, 3, 3, 1 of the 10), so 3 restarts
+    assert (run.epochs, run.restarts, run.stop_reason) == (10, 3, "max_epochs")
+    assert run.evaluations == sum(calls) == 4 * 4 + 10 * 4
 
 
 def test_closest_glide_tells_reachable_from_overshot_states() -> None:

@@ -43,6 +43,7 @@ class SwarmSettings:
     max_velocity_fraction: float = 0.2
     stall_epochs: int | None = 60
     restart_stall_epochs: int | None = None
+    restart_improvement: float = 0.05
     goal: float | None = 0.0
     track: bool = False
 
@@ -53,6 +54,8 @@ class SwarmSettings:
             raise MplcliError("[pso] max_velocity_fraction must be in (0, 1]")
         if self.restart_stall_epochs is not None and self.restart_stall_epochs < 0:
             raise MplcliError("[pso] restart_stall_epochs must be >= 0 (0: no restarts)")
+        if not 0 <= self.restart_improvement < 1:
+            raise MplcliError("[pso] restart_improvement must be in [0, 1)")
 
     def options(self, space: ControlSpace) -> PSOOptions:
         """The :class:`~mplcli.pso.PSOOptions` of one state's run over ``space``."""

@@ -28,7 +28,7 @@ from mplcli.campaign.cost import TERMS, CostBreakdown, evaluate, local_offsets_m
 from mplcli.deck import parse_text
 from mplcli.engine import FlightProgram, compile_deck, fly, run_kernel
 from mplcli.engine import layout as L
-from mplcli.pso import optimize
+from mplcli.pso import EpochProgress, optimize
 
 Array = NDArray[np.float64]
 
@@ -150,23 +150,32 @@ def run_swarm(
 
     ``seed_positions`` (a warm start) replace the first particles of the first swarm.
 
-    A restart draws a fresh swarm from the same generator, with the best position so far
-    as its first particle, and runs for the epochs left. The run ends at the goal or when
-    ``epochs`` epochs have been used.
+    A swarm has stalled when its best cost fell by less than ``restart_improvement``
+    (relative) over the last ``restart_stall_epochs`` epochs. A restart draws a fresh swarm
+    from the same generator, with the best position so far as its first particle, and
+    runs for the epochs left. The run ends at the goal or when ``epochs`` epochs are used.
     """
     swarm = config.swarm
     base = config.pso_options()
     if not swarm.restart_stall_epochs:  # None or 0: one run
         r = optimize(cost, base, rng=rng, seed_positions=seed_positions)
         return SwarmRun(r.best_position, r.best_value, r.epochs, r.evaluations, r.stop_reason, 0)
+    window, keep = swarm.restart_stall_epochs, 1.0 - swarm.restart_improvement
     left, used, evaluations, restarts = swarm.epochs, 0, 0, 0
     best: Array | None = None
     best_value = float("inf")
     reason = "max_epochs"
     while left > 0:
-        opts = replace(base, max_epochs=left, stall_epochs=swarm.restart_stall_epochs)
+        history: list[float] = []
+
+        def stalled(progress: EpochProgress, history: list[float] = history) -> bool:
+            history.append(progress.best_value)
+            k = len(history)
+            return k > window and history[-1] > keep * history[k - 1 - window]
+
+        opts = replace(base, max_epochs=left, stall_epochs=None)
         seeds = seed_positions if best is None else best[None, :]
-        r = optimize(cost, opts, rng=rng, seed_positions=seeds)
+        r = optimize(cost, opts, rng=rng, seed_positions=seeds, callback=stalled)
         used += r.epochs
         evaluations += r.evaluations
         left -= max(r.epochs, 1)
@@ -175,7 +184,7 @@ def run_swarm(
         reason = r.stop_reason
         if reason == "goal":
             break
-        restarts += reason == "stagnation" and left > 0
+        restarts += reason == "callback" and left > 0
     assert best is not None
     return SwarmRun(best, best_value, used, evaluations, reason, restarts)
 

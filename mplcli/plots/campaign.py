@@ -38,14 +38,11 @@ def footprints_png(results: pd.DataFrame, target: Mapping[str, float], title: st
     traj_final = results
     miss = traj_final["miss_distance_m"].to_numpy(float)
     fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(12, 5.2))
-    ax1.scatter(
-        e0 / 1000,
-        n0 / 1000,
-        s=22,
-        facecolors="none",
-        edgecolors="tab:blue",
-        label="parachute handoff",
-    )
+    hit = (miss <= 10.0) & (results["touchdown_speed_mps"].to_numpy(float) <= 1.0)
+    ax1.scatter(e0[hit] / 1000, n0[hit] / 1000, s=22, facecolors="none", edgecolors="tab:blue",
+                label="handoff (goal met)")  # fmt: skip
+    ax1.scatter(e0[~hit] / 1000, n0[~hit] / 1000, s=22, facecolors="none",
+                edgecolors="tab:orange", label="handoff (missed)")  # fmt: skip
     nl, el = results["landed_north_m"].to_numpy(float), results["landed_east_m"].to_numpy(float)
     ax1.scatter(el / 1000, nl / 1000, s=22, marker="x", color="tab:green", label="touchdown")
     ax1.plot(0, 0, marker="*", color="tab:red", ms=12, ls="none", label="target")
