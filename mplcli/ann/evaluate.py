@@ -188,6 +188,13 @@ def evaluate_chunk(
         "landed_long": final["long"].to_numpy(float),
         "propellant_left_n": final["wprop"].to_numpy(float),
     })  # fmt: skip
+    if cfg.training_states:  # the seed's "known trajectory" runs: the state's own reference
+        cube = ref.trajectories[rows]
+        row["reference"] = "its own optimized trajectory"
+    elif model.kind == "interpolated":
+        row["reference"] = "the superposition"
+    else:
+        row["reference"] = [f"training state {int(i)} (class)" for i in ref.source_index[cls]]
     results = pd.concat([pd.DataFrame(row), extra], axis=1)
     return {"results": results, "trajectories": traj,
             "references": _reference_frame(rows, ref.time, cube)}  # fmt: skip

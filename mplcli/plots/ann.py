@@ -122,11 +122,7 @@ def save_evaluation_plots(
         ref = references[references["state"] == state]
         title = (
             f"{kind} ANNTraG, state {state} ({name}): miss {row['miss_distance_m']:.1f} m, "
-            f"touchdown {row['touchdown_speed_mps']:.2f} m/s; reference: training state "
-            f"{int(row['class_source_index'])}"
-            if kind != "interpolated"
-            else f"{kind} ANNTraG, state {state} ({name}): miss {row['miss_distance_m']:.1f} m, "
-            f"touchdown {row['touchdown_speed_mps']:.2f} m/s; reference: superposition"
+            f"touchdown {row['touchdown_speed_mps']:.2f} m/s; reference: {row['reference']}"
         )
         path = out / f"trajectory_{name}_state{state}.png"
         trajectory_figure(flown, ref, title).savefig(path, dpi=90)
