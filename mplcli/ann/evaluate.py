@@ -49,6 +49,8 @@ Array = NDArray[np.float64]
 #: Miss-distance classes of the seed's tables (m).
 MISS_CLASSES = (10.0, 100.0, 1000.0)
 OUTPUTS = ("results", "trajectories", "references")
+#: Version of the chunk layout (a resume across layouts is refused).
+EVAL_FORMAT = 2
 
 
 @dataclass(frozen=True)
@@ -257,7 +259,7 @@ def _prepare(out: Path, identity: dict[str, Any], force: bool) -> set[int]:
                 f"{out} holds an evaluation with a different {', '.join(differ)} "
                 "(another model, states or options); use another --out, or --force to redo it"
             )
-        if differ:
+        if force:
             shutil.rmtree(out / "parts", ignore_errors=True)
     elif out.exists() and any(out.iterdir()) and not force:
         raise MplcliError(f"{out} exists and is not an ANN evaluation directory (no manifest.json)")
@@ -286,7 +288,7 @@ def run(cfg: EvalConfig) -> EvalResult:
     out = Path(cfg.out)
     options = {k: v for k, v in asdict(cfg).items()
                if k in ("step_s", "dt_s", "chunk", "training_states")}  # fmt: skip
-    identity = {"model": model.identity(), "states_sha256": _digest(states),
+    identity = {"format": EVAL_FORMAT, "model": model.identity(), "states_sha256": _digest(states),
                 "states": int(len(states)), "options": options}  # fmt: skip
     done = _prepare(out, identity, cfg.force)
     manifest: dict[str, Any] = {

@@ -62,7 +62,11 @@ import click
     show_default=True,
     help="Trajectory figures to draw (best, median, worst, ...).",
 )
-@click.option("--force", is_flag=True, help="Redo an --out that holds another evaluation.")
+@click.option(
+    "--force",
+    is_flag=True,
+    help="Start over: redo every chunk (also when --out holds another evaluation).",
+)
 @click.option("--no-progress", is_flag=True, help="No progress bar.")
 def evaluate_ann(model: Path, states: Path | None, n: int, seed: int, out_dir: Path,
                  training_states: bool, step_s: float, dt_s: float, chunk: int, plots: int,

@@ -122,7 +122,8 @@ def save_evaluation_plots(
         ref = references[references["state"] == state]
         title = (
             f"{kind} ANNTraG, state {state} ({name}): miss {row['miss_distance_m']:.1f} m, "
-            f"touchdown {row['touchdown_speed_mps']:.2f} m/s; reference: {row['reference']}"
+            f"touchdown {row['touchdown_speed_mps']:.2f} m/s; "
+            f"reference: {row.get('reference', '-')}"
         )
         path = out / f"trajectory_{name}_state{state}.png"
         trajectory_figure(flown, ref, title).savefig(path, dpi=90)
