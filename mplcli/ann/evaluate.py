@@ -102,7 +102,8 @@ def select_states(model: AnnModel, cfg: EvalConfig) -> tuple[pd.DataFrame, str, 
         table["source_index"] = ref.source_index
         return table.iloc[: cfg.n].reset_index(drop=True), "the model's training states", 0
     table, label = load_states(cfg.states)
-    seen = match_states(table, known)
+    everything = ref.spherical if ref.run_spherical is None else ref.run_spherical
+    seen = match_states(table, state_table(everything))
     pool = np.flatnonzero(~seen)
     if pool.size == 0:
         raise MplcliError(f"{label}: every state was used in training; nothing is held out")

@@ -46,6 +46,8 @@ REFERENCE_COLUMNS: tuple[str, ...] = (
 class Reference:
     """The training states a model knows (row ``i`` = class ``i``).
 
+    ``run_spherical`` holds every state of the training runs (a continuous or interpolated
+    model references only the successful ones, but none of them counts as held out).
     ``trajectories`` has shape ``(n, len(time), len(REFERENCE_COLUMNS))``, sampled at
     ``time`` (elapsed seconds) and NaN after each trajectory ends.
     """
@@ -57,6 +59,7 @@ class Reference:
     miss_distance_m: Array
     time: Array
     trajectories: Array
+    run_spherical: Array | None = None
 
     def __len__(self) -> int:
         return int(self.state_vectors.shape[0])
@@ -71,6 +74,7 @@ class Reference:
             "miss_distance_m": self.miss_distance_m,
             "time": self.time,
             "trajectories": self.trajectories,
+            "run_spherical": self.spherical if self.run_spherical is None else self.run_spherical,
         }
 
 
@@ -174,7 +178,8 @@ def load_model(path: str | Path) -> AnnModel:
         raise MplcliError(f"{ref_path}: missing")
     with np.load(ref_path) as data:
         try:
-            reference = Reference(**{k: data[k] for k in Reference.__dataclass_fields__})
+            arrays = {k: data[k] for k in Reference.__dataclass_fields__ if k in data.files}
+            reference = Reference(**arrays)
         except KeyError as exc:
             raise MplcliError(f"{ref_path}: missing array {exc}") from None
     core = {"format", "version", "kind", "inputs", "outputs", "target", "desired_terminal",

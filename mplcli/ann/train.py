@@ -4,14 +4,14 @@ from __future__ import annotations
 
 import io
 from collections.abc import Sequence
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
 
 from mplcli.ann import datasets as ds
 from mplcli.ann.model import KINDS, AnnModel, save_model
-from mplcli.ann.runs import TrainingSet, load_runs
+from mplcli.ann.runs import SPHERICAL, TrainingSet, load_runs
 from mplcli.errors import MplcliError
 from mplcli.nn import Architecture, EpochInfo, TrainOptions, TrainRecord, create_network, train
 from mplcli.nn.options import TRAINERS
@@ -163,6 +163,7 @@ def run(cfg: TrainConfig) -> TrainResult:
         if bar is not None:
             bar.close()
     reference = ds.build_reference(states, states.trajectories)
+    reference = replace(reference, run_spherical=ts.initial[list(SPHERICAL)].to_numpy(float))
     options = {k: v for k, v in asdict(cfg).items() if k not in ("runs", "output", "progress",
                                                                   "runs_label")}  # fmt: skip
     meta.update({
