@@ -44,6 +44,7 @@ class SwarmSettings:
     stall_epochs: int | None = 60
     restart_stall_epochs: int | None = None
     restart_improvement: float = 0.05
+    restart_keep_best: bool = True
     goal: float | None = 0.0
     track: bool = False
 

@@ -152,8 +152,8 @@ def run_swarm(
 
     A swarm has stalled when its best cost fell by less than ``restart_improvement``
     (relative) over the last ``restart_stall_epochs`` epochs. A restart draws a fresh swarm
-    from the same generator, with the best position so far as its first particle, and
-    runs for the epochs left. The run ends at the goal or when ``epochs`` epochs are used.
+    from the same generator, with the best position so far as its first particle (unless
+    ``restart_keep_best`` is off: an independent swarm), and runs for the epochs left. The run ends at the goal or when ``epochs`` epochs are used.
     """
     swarm = config.swarm
     base = config.pso_options()
@@ -175,6 +175,8 @@ def run_swarm(
 
         opts = replace(base, max_epochs=left, stall_epochs=None)
         seeds = seed_positions if best is None else best[None, :]
+        if best is not None and not swarm.restart_keep_best:
+            seeds = None
         r = optimize(cost, opts, rng=rng, seed_positions=seeds, callback=stalled)
         used += r.epochs
         evaluations += r.evaluations
