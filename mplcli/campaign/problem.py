@@ -153,7 +153,8 @@ def run_swarm(
     A swarm has stalled when its best cost fell by less than ``restart_improvement``
     (relative) over the last ``restart_stall_epochs`` epochs. A restart draws a fresh swarm
     from the same generator, with the best position so far as its first particle (unless
-    ``restart_keep_best`` is off: an independent swarm), and runs for the epochs left. The run ends at the goal or when ``epochs`` epochs are used.
+    ``restart_keep_best`` is off: an independent swarm), and runs for the epochs left.
+    The run ends at the goal or when ``epochs`` epochs are used.
     """
     swarm = config.swarm
     base = config.pso_options()
