@@ -273,9 +273,10 @@ def _reach_text(reach: Mapping[str, float]) -> str:
     km = 1000.0
     text = (
         f"\n      target {reach['target_distance_m'] / km:.2f} km from the handoff, "
-        f"{reach['target_ahead_m'] / km:.2f} km ahead along its velocity; the ballistic "
-        f"chute carries the lander {reach['firewire_ahead_m'] / km:.2f} km ahead before the "
-        f"earliest firewire; straight-glide reach {reach['reach_m'] / km:.2f} km"
+        f"{abs(reach['target_ahead_m']) / km:.2f} km "
+        f"{'ahead' if reach['target_ahead_m'] >= 0 else 'behind'} along its velocity; the "
+        f"ballistic chute carries the lander {reach['firewire_ahead_m'] / km:.2f} km ahead "
+        f"before the earliest firewire; straight-glide reach {reach['reach_m'] / km:.2f} km"
     )
     if "closest_m" in reach:
         text += (
