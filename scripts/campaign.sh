@@ -28,7 +28,7 @@ if [[ "${FULL:-0}" == "1" ]]; then
 else
   NAME=${1:-quick}
   CASES=${CASES:-200}
-  BUDGET=(--particles "${PARTICLES:-12}" --epochs "${EPOCHS:-40}")
+  BUDGET=(--particles "${PARTICLES:-24}" --epochs "${EPOCHS:-150}")
 fi
 SEED=${SEED:-1}
 OUT=runs/$NAME
