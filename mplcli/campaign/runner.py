@@ -38,6 +38,7 @@ import shutil
 import signal
 import subprocess
 import tempfile
+import threading
 import time
 from collections.abc import Callable, Generator, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
@@ -357,7 +358,8 @@ def run_campaign(
         bar = tqdm(total=len(tasks), initial=len(done), unit="state", desc="optimize")
     misses = _done_misses(out, done)
     finished = 0
-    previous = signal.signal(signal.SIGTERM, _on_sigterm)
+    main = threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGTERM, _on_sigterm) if main else None
     try:
         with contextlib.closing(outcomes(todo, spec)) as stream:
             for outcome in stream:
@@ -370,7 +372,8 @@ def run_campaign(
                 if on_state_done is not None:
                     on_state_done(outcome)
     finally:
-        signal.signal(signal.SIGTERM, previous)
+        if main:
+            signal.signal(signal.SIGTERM, previous)
         if bar is not None:
             bar.close()
         results = collate(out)
