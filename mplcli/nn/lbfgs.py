@@ -17,15 +17,9 @@ from scipy.optimize import minimize
 from mplcli.nn.backprop import gradient
 from mplcli.nn.network import Architecture
 from mplcli.nn.options import TrainOptions
-from mplcli.nn.tracking import EpochTracker
+from mplcli.nn.tracking import EpochTracker, StopTraining
 
 FloatArray = NDArray[np.float64]
-
-
-class _Stop(Exception):
-    def __init__(self, reason: str) -> None:
-        super().__init__(reason)
-        self.reason = reason
 
 
 def run_lbfgs(
@@ -55,7 +49,7 @@ def run_lbfgs(
         # minimize calls this after each iteration, with the function last evaluated at xk
         why = tracker.observe(np.array(xk), last["value"], last["grad"])
         if why is not None:
-            raise _Stop(why)
+            raise StopTraining(why)
 
     try:
         result = minimize(
@@ -67,7 +61,7 @@ def run_lbfgs(
             options={"maxiter": opts.epochs + 1, "maxfun": 20 * (opts.epochs + 1),
                      "ftol": 0.0, "gtol": opts.min_grad, "maxcor": 20},
         )  # fmt: skip
-    except _Stop as stop:
+    except StopTraining as stop:
         return stop.reason
     if tracker.last_params is None or not np.array_equal(tracker.last_params, result.x):
         value, grad = gradient(arch, result.x, xn, tn, perf)

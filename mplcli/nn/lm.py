@@ -19,15 +19,9 @@ from mplcli.errors import MplcliError
 from mplcli.nn.backprop import output_jacobian
 from mplcli.nn.network import Architecture, forward
 from mplcli.nn.options import TrainOptions
-from mplcli.nn.tracking import EpochTracker
+from mplcli.nn.tracking import EpochTracker, StopTraining
 
 FloatArray = NDArray[np.float64]
-
-
-class _Stop(Exception):
-    def __init__(self, reason: str) -> None:
-        super().__init__(reason)
-        self.reason = reason
 
 
 def run_lm(
@@ -62,7 +56,7 @@ def run_lm(
             r = np.concatenate([r, c_w * p])
         reason = tracker.observe(p, float(r @ r), float(np.linalg.norm(2.0 * jr.T @ r)))
         if reason is not None:
-            raise _Stop(reason)
+            raise StopTraining(reason)
         return jr
 
     tol = opts.lm_tolerance
@@ -77,7 +71,7 @@ def run_lm(
             gtol=tol,
             max_nfev=50 * (opts.epochs + 1),
         )
-    except _Stop as stop:
+    except StopTraining as stop:
         return stop.reason
     # The solver's last accepted step had no Jacobian call: record it as an epoch.
     if tracker.last_params is None or not np.array_equal(tracker.last_params, result.x):

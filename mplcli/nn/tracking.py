@@ -15,6 +15,14 @@ FloatArray = NDArray[np.float64]
 Callback = Callable[[EpochInfo], bool | None]
 
 
+class StopTraining(Exception):
+    """Raised inside a scipy solver's callback to stop it; ``reason`` is the stop reason."""
+
+    def __init__(self, reason: str) -> None:
+        super().__init__(reason)
+        self.reason = reason
+
+
 def split_indices(
     n_samples: int, val_fraction: float, rng: np.random.Generator
 ) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
