@@ -12,6 +12,14 @@ from mplcli.engine import fly
 
 MU = 4.282837e13
 R = 3389500.0  # spherical planet for the analytic cases
+# A constant atmosphere (600 Pa, 210 K) as two $tab blocks, for the analytic cases
+CONSTANT_AIR = f""" $tab
+  table = 'prest', 0, {math.log(600.0)!r},
+ $
+ $tab
+  table = 'atemt', 0, 210.0,
+ $
+"""
 
 
 def deck(first: str, *events: str, tables: str = "") -> str:
@@ -123,13 +131,7 @@ def test_gdalt_event_fires_at_the_analytic_time() -> None:
 
 def test_steady_wind_drifts_a_parachute_at_the_wind_speed() -> None:
     tables = f"""
- $tab
-  table = 'prest', 0, {math.log(600.0)!r},
- $
- $tab
-  table = 'atemt', 0, 210.0,
- $
- $tab
+{CONSTANT_AIR} $tab
   table = 'cdp1t', 0, 0.5,
  $
  $tab
@@ -157,13 +159,7 @@ def test_steady_wind_drifts_a_parachute_at_the_wind_speed() -> None:
 
 def _glide(bank: float) -> dict[str, float]:
     tables = f"""
- $tab
-  table = 'prest', 0, {math.log(600.0)!r},
- $
- $tab
-  table = 'atemt', 0, 210.0,
- $
- $tab
+{CONSTANT_AIR} $tab
   table = 'cdt', 0, 0.41,
  $
  $tab
@@ -268,13 +264,7 @@ def test_gimbal_conventions_thrust_forward_retro_and_right() -> None:
 
 def test_two_dimensional_drag_table_in_mach_and_alpha() -> None:
     tables = f"""
- $tab
-  table = 'prest', 0, {math.log(600.0)!r},
- $
- $tab
-  table = 'atemt', 0, 210.0,
- $
- $tab
+{CONSTANT_AIR} $tab
   table = 'cdt', 2, 'mach', 'alpha', 3, 2, 1, 1, 1, 1, 1, 1, 1, 1,
   0.0, 0.5, 1.0, 1.0, 1.5, 2.0, 2.0,
   10.0, 0.5, 1.2, 1.0, 1.7, 2.0, 2.2,
