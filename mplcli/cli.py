@@ -27,6 +27,7 @@ COMMANDS: dict[str, str] = {
     "reduce": "mplcli.commands.reduce:reduce",
     "optimize": "mplcli.commands.optimize:optimize",
     "report": "mplcli.commands.report:report",
+    "reach": "mplcli.commands.reach:reach",
     "dispersions": "mplcli.commands.dispersions:dispersions",
     "train-ann": "mplcli.commands.train_ann:train_ann",
     "evaluate-ann": "mplcli.commands.evaluate_ann:evaluate_ann",

@@ -144,9 +144,7 @@ def test_cli_optimize_and_report(tmp_path: Path, states_file: Path) -> None:
     done = runner.invoke(cli, args)
     assert done.exit_code == 0, done.output
     assert "2/2 states done" in done.output
-    rep = runner.invoke(
-        cli, ["report", str(out), "--json", "--no-reach", "--plots", str(tmp_path / "p")]
-    )
+    rep = runner.invoke(cli, ["report", str(out), "--json", "--plots", str(tmp_path / "p")])
     assert rep.exit_code == 0, rep.output
     summary = json.loads(rep.stdout)
     counts = {r["criterion"]: r["count"] for r in summary["table3"]}
@@ -155,8 +153,9 @@ def test_cli_optimize_and_report(tmp_path: Path, states_file: Path) -> None:
     pngs = sorted(p.name for p in (tmp_path / "p").rglob("*.png"))
     assert pngs == ["convergence.png", "footprints.png", "state_000.png", "state_001.png",
                     "tracks.png"]  # fmt: skip
-    text = runner.invoke(cli, ["report", str(out), "--no-reach"])
+    text = runner.invoke(cli, ["report", str(out)])
     assert "Table 3" in text.output and "worst states" in text.output
+    assert f"mplcli reach {out}" in text.output  # the hint: both states missed
 
 
 def test_bad_options_are_user_errors(tmp_path: Path, states_file: Path) -> None:
@@ -191,17 +190,66 @@ def test_stalled_swarms_restart_until_the_epochs_are_used() -> None:
     assert run.evaluations == sum(calls) == 4 * 4 + 10 * 4
 
 
-def test_closest_glide_tells_reachable_from_overshot_states() -> None:
-    from mplcli.campaign.summary import closest_glide, straight_glide_reach
+def test_reach_verdicts_need_a_hit_or_a_clear_miss() -> None:
+    from mplcli.campaign.reach import ReachOptions, verdict
+
+    opts = ReachOptions(tolerance_m=10.0, out_of_reach_m=500.0)
+    assert verdict(np.array([5000.0, 9.0]), opts) == "reachable"
+    assert verdict(np.array([1000.0, 620.0, 3000.0]), opts) == "out of reach"
+    assert verdict(np.array([1000.0, 130.0, 147.0]), opts) == "undecided"  # maybe stuck
+    with pytest.raises(MplcliError):
+        ReachOptions(tolerance_m=600.0)
+
+
+def test_relaxed_search_tells_reachable_from_overshot_states() -> None:
+    from mplcli.campaign.reach import ReachOptions, ReachTask, search_state
 
     config = load_config()
-    reachable = closest_glide(NOMINAL, config, epochs=15)
+    opts = ReachOptions(particles=12, epochs=25, seeds=2)
+    near = search_state(ReachTask(0, NOMINAL, 3, config, opts)).row
     # 1.8 km east of the target at 10.6 km, flying east at 460 m/s: the ballistic chute
     # carries it ~3 km past the target before the parafoil can turn back
     past = dict(NOMINAL, gdalt=10635.0, gdlat=-15.8384, long=93.8023 + 0.031, velr=460.0)
-    overshot = closest_glide(past, config, epochs=15)
-    assert reachable["closest_m"] < 500.0
-    assert overshot["closest_m"] > 2000.0
-    reach = straight_glide_reach(past, config)
-    assert reach["reach_m"] > reach["target_distance_m"]  # not too far: overshot
-    assert reach["target_ahead_m"] < reach["firewire_ahead_m"]
+    searched = search_state(ReachTask(0, past, 3, config, opts))
+    far, points = searched.row, searched.points
+    assert near["relaxed_miss_m"] < 300.0
+    assert far["verdict"] == "out of reach" and far["relaxed_miss_m"] > 2000.0
+    assert far["target_ahead_m"] < far["firewire_ahead_m"]  # target behind the firewire
+    # the footprint: every admissible touchdown of both seeds; its closest is the minimum
+    assert set(points["seed"]) == {0, 1} and len(points) <= far["evaluations"]
+    closest = float(np.hypot(points["north_m"], points["east_m"]).min())
+    assert closest == pytest.approx(far["relaxed_miss_m"], rel=1e-3)
+
+
+def test_reach_resumes_refuses_other_options_and_feeds_the_report(
+    tmp_path: Path, reference: Path
+) -> None:
+    import shutil
+
+    from mplcli.campaign.reach import ReachOptions, run_reach
+
+    run = tmp_path / "run"
+    shutil.copytree(reference, run)
+    opts = ReachOptions(particles=6, epochs=4, seeds=2)
+    first = run_reach(run, opts, seed=5, progress=False)
+    results = pd.read_parquet(run / "results.parquet")
+    assert list(first["state_id"]) == [0, 1]  # the tiny campaign missed both
+    # a relaxation: never worse than the campaign's own best (its first seed starts there)
+    campaign = results.set_index("state_id")["miss_distance_m"]
+    assert (first["relaxed_miss_m"].to_numpy() <= campaign.to_numpy() * (1 + 1e-9)).all()
+    (run / "reach" / "state_001.parquet").unlink()  # as if killed while state 1 flew
+    again = run_reach(run, opts, seed=5, workers=2, progress=False)
+    pd.testing.assert_frame_equal(first.drop(columns=VOLATILE), again.drop(columns=VOLATILE))
+    with pytest.raises(MplcliError, match="--force"):
+        run_reach(run, ReachOptions(particles=6, epochs=5, seeds=2), seed=5, progress=False)
+    runner = CliRunner()
+    done = runner.invoke(cli, ["reach", str(run), "--epochs", "5", "--particles", "6",
+                               "--seeds", "2", "--force", "--quiet", "--plot",
+                               str(tmp_path / "reach.png")])  # fmt: skip
+    assert done.exit_code == 0, done.output
+    assert "2 states searched" in done.output and (tmp_path / "reach.png").stat().st_size > 0
+    rep = runner.invoke(cli, ["report", str(run), "--json"])
+    summary = json.loads(rep.stdout)
+    among = summary["reachable"]
+    assert among["states"] + among["out_of_reach"] == 2
+    assert all("verdict" in w["reach"] for w in summary["worst"])

@@ -86,6 +86,8 @@ class SwarmCost:
         self.best: CostBreakdown | None = None
         self.history: list[tuple[float, float, float, int]] = []
         self.evaluations = 0
+        #: (gdlat, long) where each trajectory of the last :meth:`breakdowns` call ended
+        self.last_ends: Array = np.empty((0, 2))
 
     def breakdowns(self, x: Array) -> list[CostBreakdown]:
         """Fly the rows of ``x`` (shape ``(n, 25)``) and evaluate each trajectory."""
@@ -94,6 +96,8 @@ class SwarmCost:
         batch = run_kernel(self.program, values, record=True)
         status = batch.status_names
         out = []
+        ends = batch.records[batch.offsets[1:] - 1]
+        self.last_ends = np.column_stack((ends[:, _COL["gdlat"]], ends[:, _COL["long"]]))
         for i in range(x.shape[0]):
             rows = batch.records[batch.offsets[i] : batch.offsets[i + 1]]
             traj = {name: rows[:, k] for name, k in _COL.items()}

@@ -46,7 +46,7 @@ from dataclasses import dataclass, replace
 from datetime import UTC, datetime
 from importlib import resources
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 import pandas as pd
@@ -57,6 +57,9 @@ from mplcli.campaign.controls import STATE_PARAMS
 from mplcli.campaign.problem import STATE_COLUMNS, StateOutcome, StateTask, solve_state
 from mplcli.errors import MplcliError
 from mplcli.pipeline.states import parquet_bytes, write_bytes_atomic
+
+_T = TypeVar("_T")
+_R = TypeVar("_R")
 
 EXECUTORS = ("local", "dask")
 PART_FILES = {"row": "result.parquet", "trajectory": "trajectory.parquet",
@@ -227,16 +230,18 @@ def _prepare(spec: RunSpec, identity: dict[str, Any], manifest: dict[str, Any]) 
     return done_states(out)
 
 
-def _outcomes_local(
-    tasks: Sequence[StateTask], workers: int
-) -> Generator[StateOutcome, None, None]:
+def map_unordered(
+    fn: Callable[[_T], _R], tasks: Sequence[_T], workers: int
+) -> Generator[_R, None, None]:
+    """``fn`` over ``tasks`` on a spawn process pool of ``workers`` (1: in this process),
+    yielding results as they finish; leaving early (Ctrl-C) terminates the workers."""
     if workers == 1:
         for task in tasks:
-            yield solve_state(task)
+            yield fn(task)
         return
     pool = ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"))
     try:
-        pending: set[Future[StateOutcome]] = {pool.submit(solve_state, t) for t in tasks}
+        pending: set[Future[_R]] = {pool.submit(fn, t) for t in tasks}
         while pending:
             finished, pending = wait(pending, return_when=FIRST_COMPLETED)
             for fut in finished:
@@ -244,7 +249,7 @@ def _outcomes_local(
     finally:
         procs = list(getattr(pool, "_processes", {}).values())
         pool.shutdown(wait=False, cancel_futures=True)
-        for proc in procs:  # states in flight are lost anyway: do not wait for them
+        for proc in procs:  # tasks in flight are lost anyway: do not wait for them
             if proc.is_alive():
                 proc.terminate()
 
@@ -283,7 +288,7 @@ def outcomes(tasks: Sequence[StateTask], spec: RunSpec) -> Generator[StateOutcom
     """Solve ``tasks`` on the spec's executor, yielding each state as it finishes."""
     if spec.executor == "dask":
         return _outcomes_dask(tasks, spec.workers, spec.scheduler, spec.dask_processes)
-    return _outcomes_local(tasks, max(1, min(spec.workers, len(tasks))))
+    return map_unordered(solve_state, tasks, max(1, min(spec.workers, len(tasks))))
 
 
 class _Terminated(KeyboardInterrupt):
@@ -292,6 +297,20 @@ class _Terminated(KeyboardInterrupt):
 
 def _on_sigterm(signum: int, frame: object) -> None:
     raise _Terminated()
+
+
+@contextlib.contextmanager
+def sigterm_as_interrupt() -> Generator[None, None, None]:
+    """Within the block, SIGTERM raises KeyboardInterrupt (in the main thread only), so a
+    killed run cleans up (closes its pool, collates what finished) like Ctrl-C."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGTERM, _on_sigterm)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
 
 
 def run_campaign(
@@ -358,10 +377,8 @@ def run_campaign(
         bar = tqdm(total=len(tasks), initial=len(done), unit="state", desc="optimize")
     misses = _done_misses(out, done)
     finished = 0
-    main = threading.current_thread() is threading.main_thread()
-    previous = signal.signal(signal.SIGTERM, _on_sigterm) if main else None
     try:
-        with contextlib.closing(outcomes(todo, spec)) as stream:
+        with sigterm_as_interrupt(), contextlib.closing(outcomes(todo, spec)) as stream:
             for outcome in stream:
                 write_part(out, outcome)
                 finished += 1
@@ -372,8 +389,6 @@ def run_campaign(
                 if on_state_done is not None:
                     on_state_done(outcome)
     finally:
-        if main:
-            signal.signal(signal.SIGTERM, previous)
         if bar is not None:
             bar.close()
         results = collate(out)

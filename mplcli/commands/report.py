@@ -22,19 +22,9 @@ import click
     type=int,
     default=5,
     show_default=True,
-    help="How many of the worst states to list (with a reachability check).",
+    help="How many of the worst states to list (with their reach verdicts).",
 )
-@click.option(
-    "--no-reach",
-    "reach_check",
-    is_flag=True,
-    flag_value=False,
-    default=True,
-    help="Skip the closest-glide search for the worst states (~15 s each).",
-)
-def report(
-    run_dir: Path, plots_dir: Path | None, as_json: bool, worst: int, reach_check: bool
-) -> None:
+def report(run_dir: Path, plots_dir: Path | None, as_json: bool, worst: int) -> None:
     """Summarize the campaign in RUN_DIR (the --out of mplcli optimize).
 
     Prints the seed's Table 3 (share of states within 10 m, 100 m, 1 km, beyond 1 km)
@@ -42,33 +32,16 @@ def report(
     states with the reason (penalty, limit, or out of the parafoil's reach).
     """
     from mplcli.campaign.config import config_from_dict
-    from mplcli.campaign.summary import (
-        closest_glide,
-        format_report,
-        load_run,
-        powered_travel_m,
-        straight_glide_reach,
-        summarize,
-    )
+    from mplcli.campaign.summary import format_report, load_run, summarize
     from mplcli.pipeline.states import write_bytes_atomic
 
     run = load_run(run_dir)
     results, manifest = run["results"], run["manifest"]
-    summary = summarize(results, manifest, worst=worst)
+    summary = summarize(results, manifest, worst=worst, reach=run["reach"])
     config = config_from_dict(manifest["config"], f"{run_dir}/manifest.json")
     by_id = results.set_index("state_id")
-    travel = powered_travel_m(run["trajectories"], config.target)
-    for w in summary["worst"]:
-        if w["miss_distance_m"] > 10.0:
-            row = by_id.loc[w["state_id"]]
-            state = {
-                k: float(row[f"initial_{k}"])
-                for k in ("gdalt", "azvelr", "gammar", "gdlat", "long", "velr")
-            }
-            w["reach"] = straight_glide_reach(state, config)
-            if reach_check:
-                w["reach"].update(closest_glide(state, config))
-                w["reach"]["powered_travel_m"] = travel
+    if run["reach"].empty and (results["miss_distance_m"] > 10.0).any():
+        summary["hint"] = f"for each missed state's reachability: mplcli reach {run_dir}"
     if as_json:
         click.echo(json.dumps(summary, indent=2))
     else:
@@ -85,6 +58,11 @@ def report(
         "convergence.png": plots.convergence_png(run["convergence"], f"{name}: convergence"),
         "tracks.png": plots.tracks_png(run["trajectories"], target, f"{name}: best trajectories"),
     }
+    if not run["reach"].empty:
+        import pandas as pd
+
+        points = pd.read_parquet(Path(run_dir) / "reach_points.parquet")
+        files["reach.png"] = plots.reach_png(run["reach"], points, target, f"{name}: reach")
     for name_png, data in files.items():
         write_bytes_atomic(data, plots_dir / name_png, "plot")
     per_state = plots_dir / "states"

@@ -169,3 +169,50 @@ def convergence_png(convergence: pd.DataFrame, title: str) -> bytes:
     fig.suptitle(title)
     fig.tight_layout()
     return _png(fig)
+
+
+def reach_png(
+    reach: pd.DataFrame,
+    points: pd.DataFrame,
+    target: Mapping[str, float],
+    title: str,
+    most: int = 20,
+) -> bytes:
+    """One panel per searched state (the ``most`` farthest): every admissible touchdown
+    the relaxed search flew (its reachable footprint), the handoff point, the ballistic
+    chute's carry to the earliest firewire, the closest touchdown, and the target."""
+    rows = reach.sort_values("relaxed_miss_m", ascending=False).head(most)
+    ncol = min(4, len(rows))
+    nrow = -(-len(rows) // ncol)
+    fig, axes = plt.subplots(nrow, ncol, figsize=(3.6 * ncol, 3.4 * nrow), squeeze=False)
+    colours = {"out of reach": "tab:red", "undecided": "tab:orange", "reachable": "tab:green"}
+    for ax, (_, r) in zip(axes.ravel(), rows.iterrows(), strict=False):
+        sid = int(r["state_id"])
+        cloud = points[points["state_id"] == sid]
+        east, north = cloud["east_m"].to_numpy(float), cloud["north_m"].to_numpy(float)
+        ax.scatter(east / 1000, north / 1000, s=1, color="tab:blue", alpha=0.15, lw=0)
+        n0, e0 = local_offsets_m(np.array([r["initial_gdlat"]]), np.array([r["initial_long"]]),
+                                 target)  # fmt: skip
+        az = np.radians(float(r["initial_azvelr"]))
+        carry = float(r["firewire_ahead_m"])
+        nf, ef = n0[0] + carry * np.cos(az), e0[0] + carry * np.sin(az)
+        ax.annotate("", xy=(ef / 1000, nf / 1000), xytext=(e0[0] / 1000, n0[0] / 1000),
+                    arrowprops={"arrowstyle": "->", "color": "gray"})  # fmt: skip
+        ax.plot(e0[0] / 1000, n0[0] / 1000, "o", mfc="none", color="gray", ms=6)
+        if east.size:
+            k = int(np.argmin(np.hypot(east, north)))
+            ax.plot(east[k] / 1000, north[k] / 1000, "x", color="black", ms=7)
+        ax.plot(0, 0, marker="*", color=colours.get(str(r["verdict"]), "black"), ms=13)
+        ax.set_title(f"state {sid}: {r['verdict']}, {float(r['relaxed_miss_m']) / 1000:.2f} km",
+                     fontsize=9)  # fmt: skip
+        ax.set_aspect("equal", adjustable="datalim")
+        ax.grid(alpha=0.3)
+        ax.tick_params(labelsize=7)
+    for ax in axes.ravel()[len(rows) :]:
+        ax.axis("off")
+    fig.supxlabel("east of target (km)")
+    fig.supylabel("north of target (km)")
+    fig.suptitle(f"{title}: touchdowns flown (blue), handoff (o), chute carry to the "
+                 "earliest firewire (arrow), closest (x), target (*)", fontsize=10)  # fmt: skip
+    fig.tight_layout()
+    return _png(fig)

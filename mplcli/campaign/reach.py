@@ -1,0 +1,395 @@
+"""Can a state's target be reached at all? The relaxed search behind ``mplcli reach``.
+
+The campaign's goal asks for a touchdown within 10 m of the target at no more than
+1 m/s, with every control inside its bounds and every limit of the cost respected. Drop
+the speed requirement, the propellant and every other term, and what is left is a
+*relaxed* problem: the smallest touchdown miss any admissible control vector gives. Every
+control vector that meets the goal is admissible for the relaxed problem and lands within
+10 m, so when the relaxed minimum is larger than 10 m, **no control vector meets the
+goal**: the state is out of reach, whatever the optimizer.
+
+The relaxed minimum is found by search: per seed, a PSO over all 25 controls (cost: the
+touchdown miss, 1e99 for a broken limit) with the campaign's restarts of stalled swarms;
+the first seed also gets the campaign's best controls as one particle, so the relaxed
+figure is never worse than the campaign's. A search can stop short of the minimum, so a
+verdict needs evidence that it did not:
+
+- ``reachable``: a seed found a touchdown within the tolerance (10 m);
+- ``out of reach``: every seed ended farther than ``out_of_reach_m`` (500 m, 50 times the
+  tolerance). A search that ends a few hundred metres off may have stopped short: in the
+  first full campaign, state 78's relaxed seeds ended 130 m and 147 m away and the third
+  landed on the target. None ended kilometres short of an attainable landing;
+- ``undecided``: in between; more seeds or epochs may decide.
+
+The touchdown points of every trajectory the searches flew (``reach_points.parquet``)
+are the state's reachable footprint as far as the search saw it; ``mplcli reach --plot``
+draws them around the target.
+
+The controls sitting at a bound in the best relaxed solution are what keep the target
+out of reach (for the overshot states: the earliest firewire ``t1`` and the 60 deg
+parafoil bank limit); :func:`straight_glide_reach` adds the geometry: how far the
+target lies behind the handoff and how far the ballistic chute carries the lander before
+the parafoil can steer.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Mapping
+from dataclasses import asdict, dataclass, replace
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+from numpy.typing import NDArray
+
+from mplcli.campaign.config import CampaignConfig
+from mplcli.campaign.controls import NAMES, control_space, render_state_text
+from mplcli.campaign.cost import local_offsets_m
+from mplcli.errors import MplcliError
+
+Array = NDArray[np.float64]
+
+#: The handoff-state columns a state needs (the deck template's).
+STATE_KEYS: tuple[str, ...] = ("gdalt", "azvelr", "gammar", "gdlat", "long", "velr")
+#: Verdicts, in the order the report lists them.
+VERDICTS: tuple[str, ...] = ("out of reach", "undecided", "reachable")
+
+
+@dataclass(frozen=True)
+class ReachOptions:
+    """The relaxed search's budget and the verdict's thresholds."""
+
+    particles: int = 24
+    epochs: int = 400
+    seeds: int = 4
+    #: the goal's miss distance (m): a relaxed minimum within it means reachable
+    tolerance_m: float = 10.0
+    #: every seed ending farther than this (m): out of reach
+    out_of_reach_m: float = 500.0
+    #: a control within this fraction of its range from a bound counts as at the bound
+    bound_fraction: float = 0.005
+
+    def __post_init__(self) -> None:
+        if self.particles < 2 or self.epochs < 1 or self.seeds < 1:
+            raise MplcliError(
+                f"reach: need particles >= 2, epochs >= 1, seeds >= 1 "
+                f"(got {self.particles}, {self.epochs}, {self.seeds})"
+            )
+        if not 0 < self.tolerance_m < self.out_of_reach_m:
+            raise MplcliError("reach: need 0 < tolerance_m < out_of_reach_m")
+
+
+@dataclass(frozen=True)
+class ReachTask:
+    """One state's relaxed search (picklable, sent to a worker)."""
+
+    state_id: int
+    state: Mapping[str, float]
+    seed_entropy: int
+    config: CampaignConfig
+    options: ReachOptions
+    campaign_best: tuple[float, ...] | None = None
+
+    def seed_sequence(self, k: int) -> np.random.SeedSequence:
+        """Seed ``k``'s stream: ``SeedSequence(seed, spawn_key=(state_id, 1, k))``, apart
+        from the campaign's ``(state_id,)``."""
+        return np.random.SeedSequence(self.seed_entropy, spawn_key=(self.state_id, 1, k))
+
+
+def verdict(minima: Array, options: ReachOptions) -> str:
+    """``reachable``, ``out of reach`` or ``undecided`` from the seeds' relaxed minima
+    (see the module docstring)."""
+    lowest = float(np.min(np.asarray(minima, dtype=float)))
+    if lowest <= options.tolerance_m:
+        return "reachable"
+    if lowest > options.out_of_reach_m:
+        return "out of reach"
+    return "undecided"
+
+
+def straight_glide_reach(state: Mapping[str, float], config: CampaignConfig) -> dict[str, float]:
+    """The state's geometry, from one straight glide with the earliest firewire.
+
+    Returns ``target_distance_m`` (handoff point to target, horizontal),
+    ``target_ahead_m`` (the target's coordinate along the handoff velocity's azimuth:
+    negative when it lies behind), ``firewire_ahead_m`` (the same coordinate of the
+    earliest firewire point: how far the ballistic chute carries the lander before the
+    parafoil can steer) and ``reach_m`` (handoff point to the straight glide's jettison:
+    the farthest a glide goes).
+    """
+    from mplcli.deck import parse_text
+    from mplcli.engine import compile_deck, fly
+
+    lower, upper = control_space(config.bounds).arrays()
+    x = 0.5 * (lower + upper)
+    idx = {n: i for i, n in enumerate(NAMES)}
+    x[idx["t1"]] = lower[idx["t1"]]
+    for name in ("b1", "b2", "b3", "br1", "br2", "br3"):
+        x[idx[name]] = 0.0
+    flown = fly(compile_deck(parse_text(render_state_text(state, x, config.target), "reach.inp")))
+    az = math.radians(state["azvelr"])
+
+    def offsets(at: Mapping[str, float]) -> tuple[float, float]:
+        n, e = local_offsets_m(np.array([at["gdlat"]]), np.array([at["long"]]), config.target)
+        return float(n[0]), float(e[0])
+
+    n0, e0 = offsets(state)
+
+    def ahead(at: Mapping[str, float] | None) -> float:
+        if at is None:
+            return 0.0
+        n, e = offsets(at)
+        return (n - n0) * math.cos(az) + (e - e0) * math.sin(az)
+
+    jett = flown.state_at(250.0)
+    reach = 0.0
+    if jett is not None:
+        jn, je = offsets(jett)
+        reach = math.hypot(jn - n0, je - e0)
+    return {
+        "target_distance_m": math.hypot(n0, e0),
+        "target_ahead_m": -n0 * math.cos(az) - e0 * math.sin(az),
+        "firewire_ahead_m": ahead(flown.state_at(25.0)),
+        "reach_m": reach,
+    }
+
+
+@dataclass(frozen=True)
+class ReachOutcome:
+    """One state's relaxed search: its row and every admissible touchdown it flew."""
+
+    state_id: int
+    row: dict[str, object]
+    points: pd.DataFrame  # state_id, seed, north_m, east_m
+
+
+def search_state(task: ReachTask) -> ReachOutcome:
+    """Run the relaxed search of one state (see the module docstring)."""
+    from mplcli.campaign.problem import SwarmCost, run_swarm, state_program
+
+    start = time.perf_counter()
+    opts = task.options
+    swarm_settings = replace(task.config.swarm, particles=opts.particles, epochs=opts.epochs,
+                             goal=opts.tolerance_m)  # fmt: skip
+    config = replace(task.config, swarm=swarm_settings)
+    lower, upper = control_space(config.bounds).arrays()
+    swarm = SwarmCost(state_program(task.state, config), config)
+    barrier = config.cost.constraint_cost
+
+    points: list[Array] = []  # (seed, north, east) of every admissible touchdown
+
+    def miss(x: Array) -> Array:
+        found = swarm.breakdowns(np.asarray(x, dtype=float))
+        ok = np.array([not b.constraint for b in found])
+        north, east = local_offsets_m(swarm.last_ends[ok, 0], swarm.last_ends[ok, 1],
+                                      config.target)  # fmt: skip
+        points.append(np.column_stack((np.full(north.size, seed_k), north, east)))
+        return np.array([barrier if b.constraint else b.miss_distance_m for b in found])
+
+    minima, evaluations = [], 0
+    best_x, best_value = None, math.inf
+    seed_k = 0
+    for k in range(opts.seeds):
+        seed_k = k
+        seeds = None
+        if k == 0 and task.campaign_best is not None:
+            seeds = np.array([task.campaign_best], dtype=float)
+        rng = np.random.default_rng(task.seed_sequence(k))
+        r = run_swarm(miss, config, rng, seeds)  # type: ignore[arg-type]
+        minima.append(float(r.best_value))
+        evaluations += r.evaluations
+        if r.best_value < best_value:
+            best_x, best_value = r.best_position, float(r.best_value)
+        if r.best_value <= opts.tolerance_m:
+            break  # reachable: no need for more seeds
+    assert best_x is not None
+    at_bound = [
+        f"{name}={'lower' if x - lo <= (hi - lo) * opts.bound_fraction else 'upper'}"
+        for name, x, lo, hi in zip(NAMES, best_x, lower, upper, strict=True)
+        if min(x - lo, hi - x) <= (hi - lo) * opts.bound_fraction
+    ]
+    landed = swarm.breakdowns(best_x[None, :])[0]
+    row: dict[str, object] = {"state_id": task.state_id}
+    row.update({f"initial_{k}": float(task.state[k]) for k in STATE_KEYS})
+    row.update(straight_glide_reach(task.state, config))
+    row.update({
+        "relaxed_miss_m": best_value,
+        "relaxed_touchdown_speed_mps": landed.touchdown_speed_mps,
+        "seed_minima_m": " ".join(f"{v:.6g}" for v in minima),
+        "verdict": verdict(np.array(minima), opts),
+        "controls_at_bounds": " ".join(at_bound),
+        "evaluations": evaluations,
+        "seconds": time.perf_counter() - start,
+    })  # fmt: skip
+    row.update({f"relaxed_{n}": float(v) for n, v in zip(NAMES, best_x, strict=True)})
+    flown = np.concatenate(points)
+    table = pd.DataFrame({
+        "state_id": np.full(len(flown), task.state_id, dtype=np.int32),
+        "seed": flown[:, 0].astype(np.int8),
+        "north_m": flown[:, 1].astype(np.float32),
+        "east_m": flown[:, 2].astype(np.float32),
+    })  # fmt: skip
+    return ReachOutcome(task.state_id, row, table)
+
+
+def reach_tasks(
+    results: pd.DataFrame,
+    config: CampaignConfig,
+    seed: int,
+    options: ReachOptions,
+    every_state: bool = False,
+) -> list[ReachTask]:
+    """The tasks for a campaign's results: the states that missed the goal (or all)."""
+    rows = results
+    if not every_state:
+        hit = (results["miss_distance_m"] <= config.cost.near_m) & (
+            results["touchdown_speed_mps"] <= config.cost.goal_mps
+        )
+        rows = results[~hit]
+    tasks = []
+    for _, r in rows.sort_values("state_id").iterrows():
+        state = {k: float(r[f"initial_{k}"]) for k in STATE_KEYS}
+        best = tuple(float(r[n]) for n in NAMES)
+        tasks.append(ReachTask(int(r["state_id"]), state, seed, config, options, best))
+    return tasks
+
+
+def goal_among_reachable(results: pd.DataFrame, reach: pd.DataFrame) -> dict[str, float]:
+    """The goal share over the states not shown out of reach."""
+    out = set(reach.loc[reach["verdict"] == "out of reach", "state_id"].astype(int))
+    keep = ~results["state_id"].astype(int).isin(out)
+    r = results[keep]
+    goal = (r["miss_distance_m"] <= 10.0) & (r["touchdown_speed_mps"] <= 1.0)
+    near = r["miss_distance_m"] <= 10.0
+    n = max(len(r), 1)
+    return {
+        "states": float(len(r)),
+        "out_of_reach": float(len(out)),
+        "goal": float(goal.sum()),
+        "goal_pct": 100.0 * float(goal.sum()) / n,
+        "within_10m_pct": 100.0 * float(near.sum()) / n,
+    }
+
+
+def _reach_identity(results_sha: str, seed: int, options: ReachOptions, every: bool) -> dict:
+    return {"campaign_results_sha256": results_sha, "seed": seed, "every_state": every,
+            "options": asdict(options)}  # fmt: skip
+
+
+def collate_reach(run_dir: Path) -> pd.DataFrame:
+    """Collate the finished states of ``RUN/reach/`` into ``reach.parquet`` (one row per
+    state) and ``reach_points.parquet`` (their touchdowns); returns the rows."""
+    from mplcli.pipeline.states import parquet_bytes, write_bytes_atomic
+
+    folder = run_dir / "reach"
+    done = sorted(folder.glob("state_*.parquet"))
+    tables = {}
+    for name, pattern in (("reach", "state_{}.parquet"), ("reach_points", "points_{}.parquet")):
+        frames = [pd.read_parquet(folder / pattern.format(p.stem[6:])) for p in done]
+        table = pd.concat(frames, ignore_index=True) if frames else pd.DataFrame()
+        write_bytes_atomic(parquet_bytes(table), run_dir / f"{name}.parquet", f"{name} table")
+        tables[name] = table
+    return tables["reach"]
+
+
+def run_reach(
+    run_dir: str | Path,
+    options: ReachOptions,
+    seed: int = 0,
+    workers: int = 1,
+    every_state: bool = False,
+    force: bool = False,
+    progress: bool = True,
+) -> pd.DataFrame:
+    """Search every missed state of the campaign in ``run_dir``; resumable.
+
+    Each state's row is written atomically to ``RUN/reach/state_NNN.parquet`` the moment
+    it finishes, and all finished rows are collated into ``RUN/reach.parquet``; the same
+    command again skips the finished states. A resume with other options, another seed or
+    a changed ``results.parquet`` is refused unless ``force`` (which starts over). Seed
+    ``k`` of state ``i`` draws from ``SeedSequence(seed, spawn_key=(i, 1, k))``, so the
+    rows do not depend on ``workers``.
+    """
+    import hashlib
+    import json
+    import shutil
+
+    from mplcli.campaign.config import config_from_dict
+    from mplcli.campaign.runner import map_unordered, sigterm_as_interrupt
+    from mplcli.campaign.summary import load_run
+    from mplcli.pipeline.states import parquet_bytes, write_bytes_atomic
+
+    run = Path(run_dir)
+    loaded = load_run(run)
+    config = config_from_dict(loaded["manifest"]["config"], f"{run}/manifest.json")
+    sha = hashlib.sha256((run / "results.parquet").read_bytes()).hexdigest()
+    identity = _reach_identity(sha, seed, options, every_state)
+    folder = run / "reach"
+    stamp = folder / "identity.json"
+    if stamp.is_file() and json.loads(stamp.read_text()) != identity:
+        if not force:
+            raise MplcliError(
+                f"{folder}: holds a reachability search with other options, another seed or "
+                f"for other campaign results; rerun with --force to start it over"
+            )
+        shutil.rmtree(folder)
+    folder.mkdir(exist_ok=True)
+    write_bytes_atomic(json.dumps(identity, indent=2).encode(), stamp, "reach identity")
+    tasks = reach_tasks(loaded["results"], config, seed, options, every_state)
+    todo = [t for t in tasks if not (folder / f"state_{t.state_id:03d}.parquet").is_file()]
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=len(tasks), initial=len(tasks) - len(todo), unit="state", desc="reach")
+    try:
+        with sigterm_as_interrupt():
+            for done in map_unordered(search_state, todo, max(1, min(workers, len(todo)))):
+                # the points first: the row's file marks the state done
+                points = folder / f"points_{done.state_id:03d}.parquet"
+                write_bytes_atomic(parquet_bytes(done.points), points, "reach points")
+                part = folder / f"state_{done.state_id:03d}.parquet"
+                write_bytes_atomic(parquet_bytes(pd.DataFrame([done.row])), part, "reach row")
+                if bar is not None:
+                    bar.update(1)
+                    bar.set_postfix_str(f"state {done.state_id}: {done.row['verdict']}")
+    finally:
+        if bar is not None:
+            bar.close()
+        table = collate_reach(run)
+    return table
+
+
+def _km(m: float) -> str:
+    return f"{m / 1000:.2f} km" if m >= 1000 else f"{m:.1f} m"
+
+
+def reach_line(row: Mapping[str, object]) -> str:
+    """One state's verdict and its evidence, for the reach and report texts."""
+    seeds = " ".join(_km(float(v)) for v in str(row["seed_minima_m"]).split())
+    ahead = float(row["target_ahead_m"])  # type: ignore[arg-type]
+    where = "ahead of" if ahead >= 0 else "behind"
+    bounds = str(row["controls_at_bounds"]) or "none"
+    return (
+        f"{row['verdict']}: closest touchdown any admissible control vector gave "
+        f"{_km(float(row['relaxed_miss_m']))} (seeds: {seeds}); target "  # type: ignore[arg-type]
+        f"{_km(abs(ahead))} {where} the handoff, the chute carries the lander "
+        f"{_km(float(row['firewire_ahead_m']))} ahead before the earliest firewire; "  # type: ignore[arg-type]
+        f"controls at a bound: {bounds}"
+    )
+
+
+def _records(table: pd.DataFrame) -> list[dict[str, object]]:
+    return [{str(k): v for k, v in r.items()} for r in table.to_dict("records")]
+
+
+def format_reach(table: pd.DataFrame) -> str:
+    """The reach table as text: one line per state, then the counts by verdict."""
+    if table.empty:
+        return "reach: no state missed the goal; nothing to search"
+    lines = [f"  state {r['state_id']:3d}: {reach_line(r)}" for r in _records(table)]
+    counts = table["verdict"].value_counts()
+    summary = ", ".join(f"{int(counts.get(v, 0))} {v}" for v in VERDICTS)
+    return "\n".join([f"reach: {len(table)} states searched: {summary}", *lines])
