@@ -31,6 +31,7 @@ COMMANDS: dict[str, str] = {
     "dispersions": "mplcli.commands.dispersions:dispersions",
     "train-ann": "mplcli.commands.train_ann:train_ann",
     "evaluate-ann": "mplcli.commands.evaluate_ann:evaluate_ann",
+    "continuation": "mplcli.commands.continuation:continuation",
 }
 
 

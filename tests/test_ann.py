@@ -179,7 +179,8 @@ def test_bad_inputs_give_clear_errors(campaign: Path, tmp_path: Path) -> None:
 
 
 def test_warm_start_seeds_the_first_particles(campaign: Path, tmp_path: Path) -> None:
-    from mplcli.ann.warmstart import evaluations_to, seed_positions
+    from mplcli.ann.warmbench import evaluations_to
+    from mplcli.ann.warmstart import WarmStartOptions, model_centres, seed_positions
     from mplcli.campaign.problem import SwarmCost, state_program
 
     model_dir = _train(campaign, tmp_path / "disc", "discrete")
@@ -189,16 +190,19 @@ def test_warm_start_seeds_the_first_particles(campaign: Path, tmp_path: Path) ->
     states_file = tmp_path / "one.parquet"
     table.to_parquet(states_file)
     config = load_config(overrides=TINY)
-    seeds = seed_positions(model, table, 3, bounds=config.space.arrays())
     lower, upper = config.space.arrays()
+    options = WarmStartOptions(3, 0.01, None)
+    seeds = seed_positions(model_centres(model, table), [0], options, 0, (lower, upper))
     assert seeds[0].shape == (3, 25) and (seeds[0] >= lower).all() and (seeds[0] <= upper).all()
     out = tmp_path / "warm"
     code, text = _invoke("optimize", str(states_file), "--out", str(out), "--particles", "6",
                          "--epochs", "2", "--workers", "1", "--quiet", "--warm-start",
-                         str(model_dir), "--warm-start-seeds", "3")  # fmt: skip
+                         str(model_dir), "--warm-start-seeds", "3",
+                         "--warm-start-velocity", "0.05")  # fmt: skip
     assert code == 0, text
     manifest = json.loads((out / "manifest.json").read_text())
     assert str(model_dir) in manifest["warm_start"] and "warm_start_sha256" in manifest["identity"]
+    assert manifest["config"]["pso"]["max_velocity_fraction"] == 0.05
     # the network's own controls are particle 1 of epoch 0: the swarm starts no worse
     state = {k: float(table[k].iloc[0]) for k in SPHERICAL}
     seed_cost = SwarmCost(state_program(state, config), config).breakdowns(seeds[0][:1])[0].cost

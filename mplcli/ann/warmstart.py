@@ -1,31 +1,152 @@
-"""Warm-starting the campaign's PSO with a trained generator, and measuring what it saves.
+"""Warm-starting the campaign's PSO: seed particles around a predicted control vector.
 
-:func:`seed_positions` gives, per state, the first particles of its swarm: the network's
-controls (discrete), or the superposed controls followed by the controls of the most
-similar training states (interpolated), plus small random perturbations of the first one
-to fill ``count``. :func:`measure` runs each state's swarm twice, with and without those
-seeds, from the same random stream, and records how many cost evaluations each needed
-before its best trajectory landed within ``goal_m`` of the target.
+A warm start has a **source** of one centre per state (25 controls) and a **cluster** drawn
+around it:
+
+- a discrete model: the network's controls; an interpolated model: the superposed controls;
+- a campaign directory (``mplcli optimize`` or ``mplcli continuation`` output): the
+  controls of the nearest successful state (no network; :class:`Donors`).
+
+:func:`cluster` puts the centre in the first particle and ``count - 1`` more in a Gaussian
+ball around it (``spread`` × each control's range, clipped to the box), drawn from a
+generator derived from the campaign seed and the state's id only (:func:`state_generator`),
+so a state's seeds do not depend on the other states or on the worker. A seeded swarm also
+flies with a smaller velocity limit (``velocity_fraction`` of each range; it scales the
+initial velocities too): with the campaign's 20 % the first step throws the seeded particles
+out of their ball (measured: seeds ~70 m off needed as many evaluations as a cold swarm).
 """
 
 from __future__ import annotations
 
-from collections.abc import Mapping
-from dataclasses import dataclass
+import json
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 from numpy.typing import NDArray
 
-from mplcli.ann import predict
-from mplcli.ann.flight import clip_controls
 from mplcli.ann.model import AnnModel
+from mplcli.ann.runs import STATE_VECTOR, load_runs
 from mplcli.campaign.config import CampaignConfig
-from mplcli.campaign.controls import control_space
 from mplcli.errors import MplcliError
 
 Array = NDArray[np.float64]
+#: Spawn-key tag of the warm-start stream (the PSO's own stream is ``(state_id,)``).
+WARM_KEY = 2**31
+
+
+@dataclass(frozen=True)
+class WarmStartOptions:
+    """How a warm start seeds a swarm (defaults chosen by ``mplcli bench warm-start``).
+
+    Attributes
+    ----------
+    count
+        Particles seeded per swarm (the centre and ``count - 1`` around it).
+    spread
+        Standard deviation of the ball, as a fraction of each control's range.
+    velocity_fraction
+        The seeded swarm's velocity limit (``[pso] max_velocity_fraction``); None keeps the
+        campaign's.
+    """
+
+    count: int = 24
+    spread: float = 0.01
+    velocity_fraction: float | None = 0.02
+
+    def __post_init__(self) -> None:
+        if self.count < 1:
+            raise MplcliError(f"warm start: seed count must be >= 1, got {self.count}")
+        if not 0.0 <= self.spread <= 1.0:
+            raise MplcliError(f"warm start: spread must be in [0, 1], got {self.spread}")
+        v = self.velocity_fraction
+        if v is not None and not 0.0 < v <= 1.0:
+            raise MplcliError(f"warm start: velocity fraction must be in (0, 1], got {v}")
+
+    def swarm_config(self, config: CampaignConfig) -> CampaignConfig:
+        """``config`` with the seeded swarm's velocity limit."""
+        if self.velocity_fraction is None:
+            return config
+        swarm = replace(config.swarm, max_velocity_fraction=self.velocity_fraction)
+        return replace(config, swarm=swarm)
+
+    def fitted(self, config: CampaignConfig) -> WarmStartOptions:
+        """These options with at most the campaign's particles seeded."""
+        return replace(self, count=min(self.count, config.swarm.particles))
+
+    def to_dict(self) -> dict[str, object]:
+        """For manifests."""
+        return {"count": self.count, "spread": self.spread,
+                "velocity_fraction": self.velocity_fraction}  # fmt: skip
+
+
+def state_generator(seed: int, state_id: int) -> np.random.Generator:
+    """The warm-start stream of one state: ``SeedSequence(seed, spawn_key=(state_id, 2**31))``."""
+    return np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(state_id, WARM_KEY)))
+
+
+def cluster(centre: Array, count: int, spread: float, bounds: tuple[Array, Array],
+            rng: np.random.Generator) -> Array:  # fmt: skip
+    """``(count, 25)`` seeds: the centre, then ``count - 1`` normal draws around it
+    (``spread`` × each range), all clipped into ``bounds``."""
+    lower, upper = bounds
+    c = np.clip(np.asarray(centre, dtype=float), lower, upper)
+    ball = c + rng.normal(size=(count - 1, c.size)) * spread * (upper - lower)
+    return np.clip(np.vstack([c[None, :], ball]), lower, upper)
+
+
+@dataclass(frozen=True, eq=False)
+class Donors:
+    """Solved states that can lend their controls: initial state vectors, controls, and the
+    per-component scale of the nearest-state distance (the donors' standard deviation)."""
+
+    vectors: Array
+    controls: Array
+    scale: Array
+
+    @classmethod
+    def build(cls, vectors: Array, controls: Array, scale: Array | None = None) -> Donors:
+        v = np.asarray(vectors, dtype=float).reshape(-1, len(STATE_VECTOR))
+        s = v.std(axis=0) if scale is None else np.asarray(scale, dtype=float)
+        return cls(v, np.asarray(controls, dtype=float).reshape(-1, 25), np.where(s > 0, s, 1.0))
+
+    def __len__(self) -> int:
+        return int(self.vectors.shape[0])
+
+    def nearest(self, vectors: Array) -> NDArray[np.intp]:
+        """Row of the nearest donor (scaled Euclidean distance) for each row of ``vectors``."""
+        if len(self) == 0:
+            raise MplcliError("warm start: no successful donor states")
+        a = np.asarray(vectors, dtype=float).reshape(-1, len(STATE_VECTOR)) / self.scale
+        b = self.vectors / self.scale
+        d2 = (a**2).sum(1)[:, None] - 2.0 * a @ b.T + (b**2).sum(1)[None, :]
+        return np.argmin(d2, axis=1).astype(np.intp)
+
+
+def campaign_donors(runs: Sequence[str | Path], target: Mapping[str, float], miss_m: float = 10.0,
+                    speed_mps: float = 5.0) -> Donors:  # fmt: skip
+    """The successful states (``<= miss_m``, ``<= speed_mps``) of campaign directories."""
+    ts = load_runs(list(runs))
+    _check_target(ts.target, target, f"campaign {', '.join(map(str, runs))}")
+    ok = ts.successful(miss_m, speed_mps)
+    if not ok.any():
+        raise MplcliError(
+            f"{', '.join(map(str, runs))}: no state landed within {miss_m:g} m and "
+            f"{speed_mps:g} m/s; nothing to warm-start from"
+        )
+    return Donors.build(ts.state_vectors()[ok], ts.controls[ok])
+
+
+def _check_target(mine: Mapping[str, float], theirs: Mapping[str, float], what: str) -> None:
+    a = {k: float(mine[k]) for k in ("lonref", "latrefgd", "altref")}
+    b = {k: float(theirs[k]) for k in ("lonref", "latrefgd", "altref")}
+    if any(abs(a[k] - b[k]) > 1e-9 for k in a):
+        raise MplcliError(
+            f"--warm-start: the {what} aims at {a}, the campaign at {b}; warm-start from "
+            "runs or models with this target"
+        )
 
 
 def check_model(model: AnnModel, target: Mapping[str, float]) -> None:
@@ -35,166 +156,58 @@ def check_model(model: AnnModel, target: Mapping[str, float]) -> None:
             "--warm-start needs a discrete or interpolated model: a continuous network "
             "commands each time step, it does not give the 25 event controls"
         )
-    mine = {k: float(model.target[k]) for k in ("lonref", "latrefgd", "altref")}
-    theirs = {k: float(target[k]) for k in ("lonref", "latrefgd", "altref")}
-    if any(abs(mine[k] - theirs[k]) > 1e-9 for k in mine):
-        raise MplcliError(
-            f"--warm-start: the model was trained for target {mine}, the campaign aims at "
-            f"{theirs}; train a model on campaigns with this target"
-        )
+    _check_target(model.target, target, "model was trained for target; it")
 
 
-def seed_positions(
-    model: AnnModel,
-    states: pd.DataFrame,
-    count: int = 4,
-    spread: float = 0.01,
-    rng: np.random.Generator | None = None,
-    bounds: tuple[Array, Array] | None = None,
-) -> list[Array]:
-    """Per state, ``count`` seed particles ``(count, 25)`` inside ``bounds``.
+def model_centres(model: AnnModel, states: pd.DataFrame) -> Array:
+    """The model's controls for each state (clipped into the control table's box)."""
+    from mplcli.ann import predict
 
-    Parameters
-    ----------
-    count
-        Particles to seed per swarm (the rest of the swarm stays random).
-    spread
-        Standard deviation of the perturbed copies, as a fraction of each control's range.
-    bounds
-        The campaign's search box (default: the control table's).
-    """
-    if count < 1:
-        raise MplcliError(f"warm start: seed count must be >= 1, got {count}")
-    lower, upper = bounds if bounds is not None else control_space().arrays()
-    gen = rng if rng is not None else np.random.default_rng(0)
     if model.kind == "discrete":
-        first, _ = predict.discrete_controls(model, states)
-        extra: list[Array] = [np.empty((0, 25)) for _ in range(len(states))]
-    elif model.kind == "interpolated":
-        weights = predict.interpolated_weights(model, states)
-        first, _ = predict.superpose(model, weights)
-        order = np.argsort(-weights, axis=1)[:, : max(count - 1, 0) // 2]
-        extra = [model.reference.controls[o] for o in order]
-    else:
-        raise MplcliError("warm start needs a discrete or interpolated model")
-    out = []
-    for i in range(len(states)):
-        rows = [first[i][None, :], extra[i]]
-        need = count - 1 - extra[i].shape[0]
-        if need > 0:
-            rows.append(first[i] + gen.normal(size=(need, 25)) * spread * (upper - lower))
-        seeds = np.clip(np.vstack(rows)[:count], lower, upper)
-        out.append(clip_controls(seeds) if bounds is None else seeds)
-    return out
+        return predict.discrete_controls(model, states)[0]
+    if model.kind == "interpolated":
+        return predict.superpose(model, predict.interpolated_weights(model, states))[0]
+    raise MplcliError("warm start needs a discrete or interpolated model")
 
 
-@dataclass(frozen=True)
-class ArmResult:
-    """One state's swarm in one arm: evaluations to the goal (None: never reached)."""
-
-    evaluations_to_goal: int | None
-    evaluations: int
-    best_miss_m: float
-    first_miss_m: float
-
-
-def evaluations_to(history: list[tuple[float, float, float, int]], goal_m: float) -> int | None:
-    """Evaluations spent when the best trajectory first landed within ``goal_m``."""
-    for _, miss, _, evaluations in history:
-        if miss <= goal_m:
-            return int(evaluations)
-    return None
+def is_campaign(path: str | Path) -> bool:
+    """Whether ``path`` is a campaign directory (its manifest says so)."""
+    manifest = Path(path) / "manifest.json"
+    if not manifest.is_file():
+        return False
+    try:
+        return "campaign" in str(json.loads(manifest.read_text()).get("kind", ""))
+    except (OSError, json.JSONDecodeError, AttributeError):
+        return False
 
 
-def run_arm(state: Mapping[str, float], config: CampaignConfig, seed: np.random.SeedSequence,
-            seeds: Array | None, goal_m: float) -> ArmResult:  # fmt: skip
-    """One state's swarm (the campaign's options, no restarts), stopped at ``goal_m``."""
-    from mplcli.campaign.problem import SwarmCost, state_program
-    from mplcli.pso import optimize
-
-    cost = SwarmCost(state_program(state, config), config)
-    options = config.pso_options()
-
-    def reached(progress: object) -> bool:
-        return bool(cost.history) and cost.history[-1][1] <= goal_m
-
-    optimize(cost, options, rng=np.random.default_rng(seed), seed_positions=seeds,
-             callback=reached)  # fmt: skip
-    return ArmResult(evaluations_to(cost.history, goal_m), cost.evaluations,
-                     float(cost.history[-1][1]), float(cost.history[0][1]))  # fmt: skip
-
-
-def measure(
-    model: AnnModel,
-    states: pd.DataFrame,
-    config: CampaignConfig,
-    count: int = 4,
-    goal_m: float = 10.0,
-    seed: int = 0,
-    progress: bool = True,
-) -> pd.DataFrame:
-    """Per state: evaluations to ``goal_m`` with and without the warm start."""
-    check_model(model, config.target)
-    space = config.space.arrays()
-    seeds = seed_positions(model, states, count, rng=np.random.default_rng(seed), bounds=space)
-    rows = []
-    bar = None
-    if progress:
-        from tqdm import tqdm
-
-        bar = tqdm(total=len(states), unit="state", desc="warm start")
-    for i, rec in enumerate(states.to_dict("records")):
-        state = {k: float(rec[k]) for k in ("gdalt", "gdlat", "long", "velr", "azvelr", "gammar")}
-        stream = np.random.SeedSequence(seed, spawn_key=(i,))
-        cold = run_arm(state, config, stream, None, goal_m)
-        warm = run_arm(state, config, stream, seeds[i], goal_m)
-        rows.append(
-            {
-                "state": int(rec.get("state", i)),
-                "cold_evaluations": cold.evaluations_to_goal,
-                "warm_evaluations": warm.evaluations_to_goal,
-                "cold_budget": cold.evaluations,
-                "warm_budget": warm.evaluations,
-                "cold_best_miss_m": cold.best_miss_m,
-                "warm_best_miss_m": warm.best_miss_m,
-                "cold_first_miss_m": cold.first_miss_m,
-                "warm_first_miss_m": warm.first_miss_m,
-            }
-        )
-        if bar is not None:
-            bar.update(1)
-    if bar is not None:
-        bar.close()
-    return pd.DataFrame(rows)
-
-
-def summarize(table: pd.DataFrame, budget: int) -> dict[str, float]:
-    """Reach rates and median evaluations to the goal (a state that never reached it counts
-    as the whole budget, so the cold figure is a lower bound), and their ratio."""
-    cold = table["cold_evaluations"].astype("float").fillna(budget).to_numpy()
-    warm = table["warm_evaluations"].astype("float").fillna(budget).to_numpy()
-    return {
-        "states": float(len(table)),
-        "cold_reached_percent": 100.0 * float(table["cold_evaluations"].notna().mean()),
-        "warm_reached_percent": 100.0 * float(table["warm_evaluations"].notna().mean()),
-        "cold_median_evaluations": float(np.median(cold)),
-        "warm_median_evaluations": float(np.median(warm)),
-        "cold_mean_evaluations": float(np.mean(cold)),
-        "warm_mean_evaluations": float(np.mean(warm)),
-        "median_ratio": float(np.median(cold)) / max(float(np.median(warm)), 1.0),
-        "mean_ratio": float(np.mean(cold)) / max(float(np.mean(warm)), 1.0),
-    }
-
-
-def warm_start_seeds(
-    model_path: str | Path, states: pd.DataFrame, config: CampaignConfig, count: int, seed: int
-) -> tuple[list[Array], str]:
-    """What ``mplcli optimize --warm-start MODEL`` hands the campaign: per-state seed
-    particles inside the campaign's box, and a label for its manifest."""
+def centres(source: str | Path, states: pd.DataFrame, config: CampaignConfig) -> tuple[Array, str]:
+    """One centre per state from ``source`` (a model or campaign directory), and a label."""
+    if is_campaign(source):
+        donors = campaign_donors([source], config.target)
+        rows = donors.nearest(states[list(STATE_VECTOR)].to_numpy(float))
+        return donors.controls[rows], f"{source} (nearest of {len(donors)} successful states)"
     from mplcli.ann.model import load_model
 
-    model = load_model(model_path)
+    model = load_model(source)
     check_model(model, config.target)
-    rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(2**31,)))
-    seeds = seed_positions(model, states, count, rng=rng, bounds=config.space.arrays())
-    return seeds, f"{model_path} ({model.kind} ANNTraG {model.identity()[:12]}, {count} seeds)"
+    return model_centres(model, states), f"{source} ({model.kind} ANNTraG {model.identity()[:12]})"
+
+
+def seed_positions(centre_rows: Array, state_ids: Sequence[int], options: WarmStartOptions,
+                   seed: int, bounds: tuple[Array, Array]) -> list[Array]:  # fmt: skip
+    """Per state, its :func:`cluster` from its own :func:`state_generator`."""
+    return [
+        cluster(c, options.count, options.spread, bounds, state_generator(seed, int(sid)))
+        for c, sid in zip(np.asarray(centre_rows, dtype=float), state_ids, strict=True)
+    ]
+
+
+def warm_start_seeds(source: str | Path, states: pd.DataFrame, config: CampaignConfig,
+                     options: WarmStartOptions, seed: int) -> tuple[list[Array], str]:  # fmt: skip
+    """What ``mplcli optimize --warm-start SOURCE`` hands the campaign: per-state seeds
+    (state ``i`` = row ``i``) inside the campaign's box, and a label for its manifest."""
+    rows, label = centres(source, states, config)
+    options = options.fitted(config)
+    seeds = seed_positions(rows, range(len(states)), options, seed, config.space.arrays())
+    return seeds, f"{label}, {options.count} seeds, spread {options.spread:g}"

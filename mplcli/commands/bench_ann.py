@@ -1,11 +1,12 @@
-"""``mplcli bench warm-start``: PSO cost evaluations to 10 m with and without an ANN warm start.
+"""``mplcli bench warm-start``: PSO cost evaluations to 10 m with and without a warm start.
 
-For each of ``--n`` held-out states (a seeded sample of the bundled states, excluding the
-model's training states), the campaign's PSO (its configuration, no restarts) runs twice
-from the same random stream: cold, and with the model's seed particles
-(:func:`mplcli.ann.warmstart.seed_positions`). Each run stops when its best trajectory lands
-within ``--goal-m``; the table gives the evaluations each needed. A state that never got
-there counts as the whole budget, so cold figures are lower bounds.
+For each of ``--n`` held-out states (a seeded sample of ``--states``, default the bundled
+states, excluding the source's training or campaign states), the campaign's PSO (its
+configuration, no restarts) runs twice from the same random stream: cold, and seeded by
+SOURCE (:mod:`mplcli.ann.warmstart`: a cluster of ``--seeds`` particles, ``--spread`` of
+each range around the source's controls, the swarm's velocity limit ``--velocity``). Each
+run stops when its best trajectory lands within ``--goal-m``. A state that never got there
+counts as the whole budget, so cold figures are lower bounds.
 """
 
 from __future__ import annotations
@@ -16,38 +17,47 @@ import click
 
 
 @click.command("warm-start")
-@click.argument("model", type=click.Path(path_type=Path))
+@click.argument("source", type=click.Path(path_type=Path))
 @click.option("--n", type=int, default=12, show_default=True, help="Held-out states.")
+@click.option("--states", "states_path", type=click.Path(dir_okay=False, path_type=Path),
+              help="States to draw from (default: the bundled handoff states).")  # fmt: skip
 @click.option("--seed", type=int, default=0, show_default=True)
-@click.option("--seeds", "count", type=int, default=4, show_default=True,
+@click.option("--seeds", "count", type=int, default=24, show_default=True,
               help="Particles seeded per swarm.")  # fmt: skip
+@click.option("--spread", type=float, default=0.01, show_default=True,
+              help="Seed ball's standard deviation, fraction of each control's range.")  # fmt: skip
+@click.option("--velocity", type=float, default=0.02, show_default=True,
+              help="Warm swarm's velocity limit, fraction of each range (0: config).")  # fmt: skip
 @click.option("--goal-m", type=float, default=10.0, show_default=True)
 @click.option("--epochs", type=int, help="PSO epoch budget per run (default: the config's).")
 @click.option("--config", "config_path", type=click.Path(dir_okay=False, path_type=Path),
               help="Campaign TOML merged over the defaults.")  # fmt: skip
 @click.option("-o", "--output", type=click.Path(dir_okay=False, path_type=Path),
               help="Also write the per-state table (Parquet).")  # fmt: skip
-def bench_warm_start(model: Path, n: int, seed: int, count: int, goal_m: float,
-                     epochs: int | None, config_path: Path | None,
-                     output: Path | None) -> None:  # fmt: skip
-    """Evaluations the campaign's PSO needs to reach --goal-m, cold vs warm-started by MODEL."""
-    from mplcli.ann.evaluate import EvalConfig, select_states
-    from mplcli.ann.model import load_model
-    from mplcli.ann.warmstart import measure, summarize
+@click.option("--no-progress", is_flag=True, help="No progress bar.")
+def bench_warm_start(source: Path, n: int, states_path: Path | None, seed: int, count: int,
+                     spread: float, velocity: float, goal_m: float, epochs: int | None,
+                     config_path: Path | None, output: Path | None,
+                     no_progress: bool) -> None:  # fmt: skip
+    """Evaluations the campaign's PSO needs to reach --goal-m, cold vs warm-started by SOURCE
+    (a discrete or interpolated model, or a campaign directory: nearest successful state)."""
+    from mplcli.ann.warmbench import held_out_states, measure, summarize
+    from mplcli.ann.warmstart import WarmStartOptions
     from mplcli.campaign.config import load_config
     from mplcli.pipeline.states import write_states
 
-    ann = load_model(model)
     overrides: dict[str, dict[str, object]] = {"pso": {"restart_stall_epochs": None}}
     if epochs is not None:
         overrides["pso"]["epochs"] = epochs
     config = load_config(config_path, overrides)
-    states, label, _ = select_states(ann, EvalConfig(model=str(model), out="-", n=n, seed=seed))
-    table = measure(ann, states, config, count, goal_m, seed)
+    options = WarmStartOptions(count, spread, velocity if velocity > 0 else None)
+    states, label = held_out_states(source, states_path, n, seed)
+    table = measure(source, states, config, options, goal_m, seed, progress=not no_progress)
     budget = config.swarm.particles * (config.swarm.epochs + 1)
     s = summarize(table, budget)
-    click.echo(f"warm start by {model} ({ann.kind}), {len(table)} held-out states ({label}), "
-               f"goal {goal_m:g} m, budget {budget} evaluations per run")  # fmt: skip
+    click.echo(f"warm start by {source}, {len(table)} held-out states ({label}), goal "
+               f"{goal_m:g} m, budget {budget} evaluations per run; {count} seeds, spread "
+               f"{spread:g}, velocity {velocity:g}")  # fmt: skip
     click.echo("  state   cold evals   warm evals   cold first miss   warm first miss")
     for rec in table.to_dict("records"):
         cold, warm = (_count(rec[k]) for k in ("cold_evaluations", "warm_evaluations"))
@@ -59,7 +69,8 @@ def bench_warm_start(model: Path, n: int, seed: int, count: int, goal_m: float,
         f"{s['warm_reached_percent']:.0f}%; median evaluations cold "
         f"{s['cold_median_evaluations']:.0f}, warm {s['warm_median_evaluations']:.0f} "
         f"(ratio {s['median_ratio']:.2f}); mean cold {s['cold_mean_evaluations']:.0f}, warm "
-        f"{s['warm_mean_evaluations']:.0f} (ratio {s['mean_ratio']:.2f})"
+        f"{s['warm_mean_evaluations']:.0f} (ratio {s['mean_ratio']:.2f}); median per-state "
+        f"ratio {s['median_state_ratio']:.2f}"
     )
     if output is not None:
         write_states(table, output)

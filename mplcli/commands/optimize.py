@@ -59,12 +59,20 @@ import click
 @click.option(
     "--warm-start",
     type=click.Path(path_type=Path),
-    help="ANN model (mplcli train-ann, discrete or interpolated) whose controls seed the "
-    "first particles of each swarm.",
+    help="ANN model (mplcli train-ann, discrete or interpolated) or solved campaign (its "
+    "nearest successful state) whose controls seed a cluster of particles in each swarm.",
 )
 @click.option(
-    "--warm-start-seeds", type=int, default=4, show_default=True, help="Particles seeded per swarm."
+    "--warm-start-seeds",
+    type=int,
+    default=24,
+    show_default=True,
+    help="Particles seeded per swarm.",
 )
+@click.option("--warm-start-spread", type=float, default=0.01, show_default=True,
+              help="Seed ball's standard deviation, fraction of each control's range.")  # fmt: skip
+@click.option("--warm-start-velocity", type=float, default=0.02, show_default=True,
+              help="Warm swarms' [pso] max_velocity_fraction (0: the config's).")  # fmt: skip
 def optimize(
     states: Path | None,
     out_dir: Path,
@@ -80,6 +88,8 @@ def optimize(
     quiet: bool,
     warm_start: Path | None,
     warm_start_seeds: int,
+    warm_start_spread: float,
+    warm_start_velocity: float,
 ) -> None:
     """Optimize the 25 MPL controls for every state in STATES (Parquet or CSV).
 
@@ -99,6 +109,8 @@ def optimize(
         overrides["pso"]["particles"] = particles
     if epochs is not None:
         overrides["pso"]["epochs"] = epochs
+    if warm_start is not None and warm_start_velocity > 0:
+        overrides["pso"]["max_velocity_fraction"] = warm_start_velocity
     config = load_config(config_path, overrides)
     if states is None:
         table, label = default_states()
@@ -115,9 +127,11 @@ def optimize(
     spec = RunSpec(out_dir, config, seed, n_workers, executor, scheduler, force)
     seeds, seeds_label = None, None
     if warm_start is not None:
+        from mplcli.ann.warmstart import WarmStartOptions
         from mplcli.ann.warmstart import warm_start_seeds as ann_seeds
 
-        seeds, seeds_label = ann_seeds(warm_start, table, config, warm_start_seeds, seed)
+        options = WarmStartOptions(warm_start_seeds, warm_start_spread, None)
+        seeds, seeds_label = ann_seeds(warm_start, table, config, options, seed)
     result = run_campaign(spec, table, label, progress=not quiet, seed_positions=seeds,
                           seeds_label=seeds_label)  # fmt: skip
     res = result.results
