@@ -16,13 +16,16 @@ functions: atomic per-state parts, collation, resume and ``--force``), which
 ``continuation_mode`` (``warm``, ``cold-fallback``, ``cold``) and
 ``continuation_evaluations`` (the evaluations of every swarm the state used). States run
 in order in this process; the order and the donors depend only on the states, so a resumed
-run computes what an uninterrupted one does.
+run computes what an uninterrupted one does. Ctrl-C or SIGTERM stops it after collating the
+finished states.
 """
 
 from __future__ import annotations
 
 import hashlib
 import json
+import signal
+import threading
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
 from datetime import UTC, datetime
@@ -223,6 +226,8 @@ def run(
 
         bar = tqdm(total=len(tasks), initial=len(done), unit="state", desc="continuation")
     finished = 0
+    main = threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGTERM, runner._on_sigterm) if main else None
     try:
         for sid in (int(s) for s in order if int(s) not in done):
             k = pool.nearest(vectors[sid], scale)
@@ -247,6 +252,8 @@ def run(
             if on_state_done is not None:
                 on_state_done(outcome)
     finally:
+        if main:
+            signal.signal(signal.SIGTERM, previous)
         if bar is not None:
             bar.close()
         results = runner.collate(out)
