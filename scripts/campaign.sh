@@ -4,7 +4,7 @@
 #   scripts/campaign.sh [NAME]          quick look (a few minutes on 2 cores): the first
 #                                       LIMIT (16) reduced states
 #   FULL=1 scripts/campaign.sh [NAME]   the full campaign: all 82 reduced states (about
-#                                       12 min for optimize and 8 for reach on 2 cores)
+#                                       15 min for optimize and 14 for reach on 2 busy cores)
 #
 # Both fly the bundled Monte Carlo (mplcli/data/dispersions.toml: 2001 entries, seed 2001,
 # which reproduces the bundled handoff_states.parquet), reduce it to its convex hulls plus
