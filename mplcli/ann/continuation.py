@@ -24,8 +24,6 @@ from __future__ import annotations
 
 import hashlib
 import json
-import signal
-import threading
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
 from datetime import UTC, datetime
@@ -226,34 +224,31 @@ def run(
 
         bar = tqdm(total=len(tasks), initial=len(done), unit="state", desc="continuation")
     finished = 0
-    main = threading.current_thread() is threading.main_thread()
-    previous = signal.signal(signal.SIGTERM, runner._on_sigterm) if main else None
     try:
-        for sid in (int(s) for s in order if int(s) not in done):
-            k = pool.nearest(vectors[sid], scale)
-            seeds = None
-            if k is not None:
-                gen = state_generator(spec.seed, sid)
-                count = spec.warm.fitted(spec.config).count
-                seeds = cluster(pool.controls[k], count, spec.warm.spread,
-                                spec.config.space.arrays(), gen)  # fmt: skip
-            outcome = _solve(tasks[sid], spec, seeds)
-            outcome.row["continuation_donor"] = -1 if k is None else pool.ids[k]
-            outcome.row["continuation_donor_run"] = "" if k is None else pool.runs[k]
-            runner.write_part(out, outcome)
-            finished += 1
-            if _ok(outcome.row, spec):
-                x = np.array([outcome.row[c] for c in NAMES], dtype=float)
-                pool.add(vectors[sid], x, sid, "")
-            if bar is not None:
-                bar.update(1)
-                bar.set_postfix_str(f"{outcome.row['continuation_mode']}, "
-                                    f"{float(outcome.row['miss_distance_m']):.3g} m")  # type: ignore[arg-type]  # fmt: skip
-            if on_state_done is not None:
-                on_state_done(outcome)
+        with runner.sigterm_as_interrupt():
+            for sid in (int(s) for s in order if int(s) not in done):
+                k = pool.nearest(vectors[sid], scale)
+                seeds = None
+                if k is not None:
+                    gen = state_generator(spec.seed, sid)
+                    count = spec.warm.fitted(spec.config).count
+                    seeds = cluster(pool.controls[k], count, spec.warm.spread,
+                                    spec.config.space.arrays(), gen)  # fmt: skip
+                outcome = _solve(tasks[sid], spec, seeds)
+                outcome.row["continuation_donor"] = -1 if k is None else pool.ids[k]
+                outcome.row["continuation_donor_run"] = "" if k is None else pool.runs[k]
+                runner.write_part(out, outcome)
+                finished += 1
+                if _ok(outcome.row, spec):
+                    x = np.array([outcome.row[c] for c in NAMES], dtype=float)
+                    pool.add(vectors[sid], x, sid, "")
+                if bar is not None:
+                    bar.update(1)
+                    bar.set_postfix_str(f"{outcome.row['continuation_mode']}, "
+                                        f"{float(outcome.row['miss_distance_m']):.3g} m")  # type: ignore[arg-type]  # fmt: skip
+                if on_state_done is not None:
+                    on_state_done(outcome)
     finally:
-        if main:
-            signal.signal(signal.SIGTERM, previous)
         if bar is not None:
             bar.close()
         results = runner.collate(out)
