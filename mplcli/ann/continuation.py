@@ -175,7 +175,7 @@ def run(
     order, _ = tree_order(vectors / scale)
     tasks = runner.state_tasks(states, spec.config, spec.seed)
     run_spec = runner.RunSpec(out, spec.config, spec.seed, force=spec.force)
-    identity = runner._identity(run_spec, runner.states_digest(states), len(tasks))
+    identity = runner.run_identity(run_spec, runner.states_digest(states), len(tasks))
     donors_digest = hashlib.sha256(json.dumps(sorted(spec.donor_runs)).encode())
     pool = _Pool([], [], [], [])
     if spec.donor_runs:
@@ -212,7 +212,7 @@ def run(
         },  # fmt: skip
         "status": "running",
     }
-    done = runner._prepare(run_spec, identity, manifest)
+    done = runner.prepare_run(run_spec, identity, manifest)
     for sid in order:
         if int(sid) in done:
             row = _read_row(out, int(sid))
@@ -255,7 +255,7 @@ def run(
         manifest["status"] = "complete" if len(results) == len(tasks) else "incomplete"
         manifest["states_done"] = int(len(results))
         manifest["wall_seconds_last_run"] = round(time.perf_counter() - start, 3)
-        runner._write_json(out / "manifest.json", manifest)
+        runner.write_json(out / "manifest.json", manifest)
     return runner.CampaignResult(out, len(tasks), len(done), finished, results,
                                  time.perf_counter() - start)  # fmt: skip
 

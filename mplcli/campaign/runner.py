@@ -143,13 +143,15 @@ def _git_commit() -> str | None:
     return out.stdout.strip() + ("-dirty" if dirty.stdout.strip() else "")
 
 
-def _identity(spec: RunSpec, states_sha: str, n: int) -> dict[str, Any]:
+def run_identity(spec: RunSpec, states_sha: str, n: int) -> dict[str, Any]:
+    """What a resume must match: configuration, seed, states and template (hashes)."""
     return {"config_sha256": spec.config.digest(), "seed": spec.seed,
             "states_sha256": states_sha, "states_count": n,
             "template_sha256": _template_digest()}  # fmt: skip
 
 
-def _write_json(path: Path, data: dict[str, Any]) -> None:
+def write_json(path: Path, data: dict[str, Any]) -> None:
+    """Write ``data`` as indented JSON, atomically."""
     write_bytes_atomic(json.dumps(data, indent=2, sort_keys=False).encode(), path, "manifest")
 
 
@@ -202,7 +204,9 @@ def collate(out: Path) -> pd.DataFrame:
     return results
 
 
-def _prepare(spec: RunSpec, identity: dict[str, Any], manifest: dict[str, Any]) -> set[int]:
+def prepare_run(spec: RunSpec, identity: dict[str, Any], manifest: dict[str, Any]) -> set[int]:
+    """Check a resume against the manifest's identity (or start over with ``force``), write
+    the new manifest, and return the states already done."""
     out = spec.out_dir
     path = out / "manifest.json"
     if path.is_file():
@@ -226,7 +230,7 @@ def _prepare(spec: RunSpec, identity: dict[str, Any], manifest: dict[str, Any]) 
     elif out.exists() and any(out.iterdir()) and not spec.force:
         raise MplcliError(f"{out} exists and is not a campaign directory (no manifest.json)")
     out.mkdir(parents=True, exist_ok=True)
-    _write_json(path, manifest)
+    write_json(path, manifest)
     return done_states(out)
 
 
@@ -344,7 +348,7 @@ def run_campaign(
     out = spec.out_dir
     tasks = state_tasks(states, spec.config, spec.seed)
     states_sha = states_digest(states)
-    identity = _identity(spec, states_sha, len(tasks))
+    identity = run_identity(spec, states_sha, len(tasks))
     if seed_positions is not None:
         seeds = [tuple(map(tuple, np.asarray(s, dtype=float))) for s in seed_positions]
         tasks = [replace(t, seed_positions=s) for t, s in zip(tasks, seeds, strict=True)]
@@ -368,7 +372,7 @@ def run_campaign(
         "warm_start": seeds_label if seed_positions is not None else None,
         "status": "running",
     }
-    done = _prepare(spec, identity, manifest)
+    done = prepare_run(spec, identity, manifest)
     todo = [t for t in tasks if t.state_id not in done]
     bar = None
     if progress:
@@ -395,7 +399,7 @@ def run_campaign(
         manifest["status"] = "complete" if len(results) == len(tasks) else "incomplete"
         manifest["states_done"] = int(len(results))
         manifest["wall_seconds_last_run"] = round(time.perf_counter() - start, 3)
-        _write_json(out / "manifest.json", manifest)
+        write_json(out / "manifest.json", manifest)
     return CampaignResult(out, len(tasks), len(done), finished, results,
                           time.perf_counter() - start)  # fmt: skip
 
