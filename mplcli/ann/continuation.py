@@ -26,7 +26,6 @@ import hashlib
 import json
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
-from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
@@ -34,7 +33,6 @@ import numpy as np
 import pandas as pd
 from numpy.typing import NDArray
 
-from mplcli import __version__
 from mplcli.ann.runs import STATE_VECTOR, load_runs
 from mplcli.ann.warmstart import Donors, WarmStartOptions, cluster, state_generator
 from mplcli.campaign import runner
@@ -190,27 +188,15 @@ def run(
     identity["continuation"] = {**spec.warm.to_dict(), "success_m": spec.success_m,
                                 "success_mps": spec.success_mps,
                                 "donors_sha256": donors_digest.hexdigest()}  # fmt: skip
-    manifest: dict[str, Any] = {
-        "kind": "mplcli optimize campaign",
-        "identity": identity,
-        "created": datetime.now(UTC).isoformat(timespec="seconds"),
-        "config": spec.config.to_dict(),
-        "seed": spec.seed,
-        "seed_derivation": "state i: numpy.random.SeedSequence(seed, spawn_key=(i,)); "
-        "its warm-start seeds: SeedSequence(seed, spawn_key=(i, 2**31))",
-        "states": {
-            "source": states_label,
-            "count": len(tasks),
-            "sha256": identity["states_sha256"],
-        },  # fmt: skip
-        "code": {"mplcli": __version__, "numpy": np.__version__},
-        "run": {"executor": "continuation (in order, this process)", "workers": 1},
-        "warm_start": None,
-        "continuation": {
-            "donor_runs": list(spec.donor_runs),
-            "warm_config": spec.warm_config().to_dict(),
-        },  # fmt: skip
-        "status": "running",
+    manifest = runner.new_manifest(run_spec, identity, states_label, len(tasks))
+    manifest["seed_derivation"] += (
+        "; its warm-start seeds: SeedSequence(seed, spawn_key=(i, 2**31))"
+    )
+    manifest["run"] = {"executor": "continuation (in order, this process)", "workers": 1}
+    manifest["warm_start"] = None
+    manifest["continuation"] = {
+        "donor_runs": list(spec.donor_runs),
+        "warm_config": spec.warm_config().to_dict(),
     }
     done = runner.prepare_run(run_spec, identity, manifest)
     for sid in order:
@@ -251,11 +237,7 @@ def run(
     finally:
         if bar is not None:
             bar.close()
-        results = runner.collate(out)
-        manifest["status"] = "complete" if len(results) == len(tasks) else "incomplete"
-        manifest["states_done"] = int(len(results))
-        manifest["wall_seconds_last_run"] = round(time.perf_counter() - start, 3)
-        runner.write_json(out / "manifest.json", manifest)
+        results = runner.finish_run(out, manifest, len(tasks), start)
     return runner.CampaignResult(out, len(tasks), len(done), finished, results,
                                  time.perf_counter() - start)  # fmt: skip
 

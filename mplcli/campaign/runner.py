@@ -317,6 +317,40 @@ def sigterm_as_interrupt() -> Generator[None, None, None]:
         signal.signal(signal.SIGTERM, previous)
 
 
+def new_manifest(
+    spec: RunSpec, identity: dict[str, Any], states_label: str, count: int
+) -> dict[str, Any]:
+    """A campaign manifest's common part: identity, configuration, seeds, states, code;
+    the caller adds how it runs (``run``, ``warm_start``, ...)."""
+    return {
+        "kind": "mplcli optimize campaign",
+        "identity": identity,
+        "created": datetime.now(UTC).isoformat(timespec="seconds"),
+        "config": spec.config.to_dict(),
+        "seed": spec.seed,
+        "seed_derivation": "state i: numpy.random.SeedSequence(seed, spawn_key=(i,))",
+        "states": {"source": states_label, "count": count, "sha256": identity["states_sha256"]},
+        "code": {
+            "mplcli": __version__,
+            "git_commit": _git_commit(),
+            "python": platform.python_version(),
+            "numpy": np.__version__,
+        },  # fmt: skip
+        "status": "running",
+    }
+
+
+def finish_run(out: Path, manifest: dict[str, Any], count: int, start: float) -> pd.DataFrame:
+    """Collate the finished states and record in the manifest how far the run got
+    (``start``: its :func:`time.perf_counter` at the beginning); returns the results."""
+    results = collate(out)
+    manifest["status"] = "complete" if len(results) == count else "incomplete"
+    manifest["states_done"] = int(len(results))
+    manifest["wall_seconds_last_run"] = round(time.perf_counter() - start, 3)
+    write_json(out / "manifest.json", manifest)
+    return results
+
+
 def run_campaign(
     spec: RunSpec,
     states: pd.DataFrame,
@@ -354,24 +388,9 @@ def run_campaign(
         tasks = [replace(t, seed_positions=s) for t, s in zip(tasks, seeds, strict=True)]
         blob = np.concatenate([np.asarray(s, dtype=float).ravel() for s in seed_positions])
         identity["warm_start_sha256"] = hashlib.sha256(blob.tobytes()).hexdigest()
-    manifest: dict[str, Any] = {
-        "kind": "mplcli optimize campaign",
-        "identity": identity,
-        "created": datetime.now(UTC).isoformat(timespec="seconds"),
-        "config": spec.config.to_dict(),
-        "seed": spec.seed,
-        "seed_derivation": "state i: numpy.random.SeedSequence(seed, spawn_key=(i,))",
-        "states": {"source": states_label, "count": len(tasks), "sha256": states_sha},
-        "code": {
-            "mplcli": __version__,
-            "git_commit": _git_commit(),
-            "python": platform.python_version(),
-            "numpy": np.__version__,
-        },  # fmt: skip
-        "run": {"executor": spec.executor, "workers": spec.workers},
-        "warm_start": seeds_label if seed_positions is not None else None,
-        "status": "running",
-    }
+    manifest = new_manifest(spec, identity, states_label, len(tasks))
+    manifest["run"] = {"executor": spec.executor, "workers": spec.workers}
+    manifest["warm_start"] = seeds_label if seed_positions is not None else None
     done = prepare_run(spec, identity, manifest)
     todo = [t for t in tasks if t.state_id not in done]
     bar = None
@@ -395,11 +414,7 @@ def run_campaign(
     finally:
         if bar is not None:
             bar.close()
-        results = collate(out)
-        manifest["status"] = "complete" if len(results) == len(tasks) else "incomplete"
-        manifest["states_done"] = int(len(results))
-        manifest["wall_seconds_last_run"] = round(time.perf_counter() - start, 3)
-        write_json(out / "manifest.json", manifest)
+        results = finish_run(out, manifest, len(tasks), start)
     return CampaignResult(out, len(tasks), len(done), finished, results,
                           time.perf_counter() - start)  # fmt: skip
 
