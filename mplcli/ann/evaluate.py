@@ -37,9 +37,10 @@ from numpy.typing import NDArray
 
 from mplcli.ann import predict
 from mplcli.ann.datasets import state_table
+from mplcli.ann.firstorder import FirstOrderModel, load_generator
 from mplcli.ann.flight import controls_frame, fly_mpl
 from mplcli.ann.labels import commands
-from mplcli.ann.model import REFERENCE_COLUMNS, AnnModel, load_model
+from mplcli.ann.model import REFERENCE_COLUMNS, AnnModel
 from mplcli.ann.openloop import LoopOptions, build_programs, fly_open_loop
 from mplcli.ann.runs import SPHERICAL, match_states
 from mplcli.errors import MplcliError
@@ -92,7 +93,9 @@ class EvalResult:
     seconds: float
 
 
-def select_states(model: AnnModel, cfg: EvalConfig) -> tuple[pd.DataFrame, str, int]:
+def select_states(
+    model: AnnModel | FirstOrderModel, cfg: EvalConfig
+) -> tuple[pd.DataFrame, str, int]:
     """The states to evaluate, their label, and how many training states were left out."""
     ref = model.reference
     known = state_table(ref.spherical)
@@ -135,7 +138,7 @@ def _reference_frame(state_rows: NDArray[np.int64], grid: Array, cube: Array) ->
 
 
 def evaluate_chunk(
-    model: AnnModel, states: pd.DataFrame, cfg: EvalConfig
+    model: AnnModel | FirstOrderModel, states: pd.DataFrame, cfg: EvalConfig
 ) -> dict[str, pd.DataFrame]:
     """Fly one chunk of states under the model: results, trajectories and references."""
     ref = model.reference
@@ -144,7 +147,7 @@ def evaluate_chunk(
     for c in (*SPHERICAL, "ur", "vr", "wr"):
         row[f"initial_{c}"] = states[c].to_numpy(float)
     extra = pd.DataFrame()
-    if model.kind == "continuous":
+    if isinstance(model, AnnModel) and model.kind == "continuous":
         cls = predict.continuous_class(model, states)
         opts = LoopOptions(
             step_s=cfg.step_s, dt_s=cfg.dt_s, record_every=max(1, round(1 / cfg.step_s))
@@ -156,7 +159,11 @@ def evaluate_chunk(
         cube = ref.trajectories[cls]
         final, status = flown.final, flown.status
     else:
-        if model.kind == "discrete":
+        if isinstance(model, FirstOrderModel):
+            controls, cls, step = model.controls(states)
+            cube = ref.trajectories[cls]
+            row["correction_step"] = step
+        elif model.kind == "discrete":
             controls, cls = predict.discrete_controls(model, states)
             cube = ref.trajectories[cls]
         else:
@@ -284,7 +291,7 @@ def _write_chunk(out: Path, index: int, frames: dict[str, pd.DataFrame]) -> None
 def run(cfg: EvalConfig) -> EvalResult:
     """Evaluate the model (see the module docstring)."""
     start = time.perf_counter()
-    model = load_model(cfg.model)
+    model = load_generator(cfg.model)
     states, label, excluded = select_states(model, cfg)
     out = Path(cfg.out)
     options = {k: v for k, v in asdict(cfg).items()

@@ -68,9 +68,9 @@ def held_out_states(source: str | Path, states_path: str | Path | None, n: int,
         known = load_runs([source]).initial[list(SPHERICAL)]
     else:
         from mplcli.ann.datasets import state_table
-        from mplcli.ann.model import load_model
+        from mplcli.ann.firstorder import load_generator
 
-        ref = load_model(source).reference
+        ref = load_generator(source).reference
         known = state_table(ref.spherical if ref.run_spherical is None else ref.run_spherical)
     table, label = load_states(states_path)
     pool = np.flatnonzero(~match_states(table, known))

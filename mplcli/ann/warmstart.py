@@ -187,6 +187,13 @@ def centres(source: str | Path, states: pd.DataFrame, config: CampaignConfig) ->
         donors = campaign_donors([source], config.target)
         rows = donors.nearest(states[list(STATE_VECTOR)].to_numpy(float))
         return donors.controls[rows], f"{source} (nearest of {len(donors)} successful states)"
+    from mplcli.ann import firstorder
+
+    if firstorder.is_first_order(source):
+        fom = firstorder.load(source)
+        _check_target(fom.target, config.target, "model was trained for target; it")
+        label = f"{source} (first-order generator {fom.identity()[:12]}, {len(fom.sens)} known)"
+        return fom.controls(states)[0], label
     from mplcli.ann.model import load_model
 
     model = load_model(source)

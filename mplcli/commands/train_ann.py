@@ -22,9 +22,10 @@ def _hidden(ctx: click.Context, param: click.Parameter, value: str) -> tuple[int
 @click.option(
     "--kind",
     required=True,
-    type=click.Choice(["discrete", "continuous", "interpolated"]),
+    type=click.Choice(["discrete", "continuous", "interpolated", "first-order"]),
     help="discrete: 12 inputs -> 25 controls + class; continuous: 14 inputs -> 7 commands "
-    "per time step; interpolated: 6 inputs -> a weight per training state.",
+    "per time step; interpolated: 6 inputs -> a weight per training state; first-order: "
+    "no network, each optimized state's controls corrected by its measured sensitivities.",
 )
 @click.option(
     "-o",
@@ -139,19 +140,80 @@ def _hidden(ctx: click.Context, param: click.Parameter, value: str) -> tuple[int
     help="interpolated: kernel width, in units of the median distance between neighbouring "
     "training states (small: nearest neighbour; large: broad averages).",
 )
+@click.option(
+    "--fd-step",
+    type=float,
+    default=0.002,
+    show_default=True,
+    help="first-order: central-difference control step, fraction of each range.",
+)
+@click.option(
+    "--velocity-weight",
+    type=float,
+    default=10.0,
+    show_default=True,
+    help="first-order: metres of miss one m/s of touchdown-velocity change weighs.",
+)
+@click.option(
+    "--densify",
+    type=int,
+    default=0,
+    show_default=True,
+    help="first-order: solve this many more states offline (Newton on their own "
+    "sensitivities) and add them as known states.",
+)
+@click.option(
+    "--densify-states",
+    type=click.Path(path_type=Path),
+    default=None,
+    help="first-order --densify: states to draw from (default: the bundled set, minus the "
+    "runs' states).",
+)
+@click.option(
+    "--densify-rounds",
+    type=int,
+    default=2,
+    show_default=True,
+    help="first-order --densify: rounds (each starts from all states known so far).",
+)
+@click.option(
+    "--densify-iterations",
+    type=int,
+    default=3,
+    show_default=True,
+    help="first-order --densify: Newton iterations per state.",
+)
 @click.option("--no-progress", is_flag=True, help="No progress bar.")
 def train_ann(runs: tuple[Path, ...], kind: str, output: Path, hidden: tuple[int, ...],
               trainer: str, epochs: int, seed: int, performance: str, learning_rate: float,
               momentum: float, val_fraction: float, max_fail: int, hidden_activation: str,
               output_activation: str, augment: int, control_scale: float, state_scale: float,
               config_flags: bool, sample_s: float, success_m: float, success_mps: float,
-              similarity_width: float, no_progress: bool) -> None:  # fmt: skip
+              similarity_width: float, fd_step: float, velocity_weight: float, densify: int,
+              densify_states: Path | None, densify_rounds: int, densify_iterations: int,
+              no_progress: bool) -> None:  # fmt: skip
     """Train a neural reference-trajectory generator on the campaign directories RUN...
 
     The training data are the runs' results.parquet and trajectories.parquet (from
     `mplcli optimize`). Writes the model directory and its training-curve plot, and
     prints where training stopped.
     """
+    if kind == "first-order":
+        from mplcli.ann.firstorder_build import FirstOrderOptions, build
+
+        opts = FirstOrderOptions(
+            step=fd_step, velocity_weight=velocity_weight, densify=densify,
+            densify_states=None if densify_states is None else str(densify_states),
+            densify_rounds=densify_rounds, densify_iterations=densify_iterations, seed=seed,
+        )  # fmt: skip
+        say = None if no_progress else (lambda m: click.echo(m, err=True))
+        fo = build(tuple(str(r) for r in runs), str(output), opts, success_m, success_mps, say)
+        click.echo(
+            f"{fo.path}: first-order generator, {fo.n_known} known states "
+            f"({fo.n_known - fo.densified} optimized in the runs, {fo.densified} of "
+            f"{fo.candidates} densified), {fo.flights} flights"
+        )
+        return
     from mplcli.ann.train import TrainConfig, run
 
     cfg = TrainConfig(

@@ -1,0 +1,385 @@
+"""A first-order trajectory generator: each optimized state's controls, corrected to a new state
+by the sensitivities of where that trajectory lands.
+
+Not a neural network: the companion the networks are measured against, and the warm start
+that pays. It rests on two facts of the MPL problem, both measured here:
+
+- **translation**: over the landing ellipse the planet is horizontally uniform to the
+  precision that matters (atmosphere and winds depend on altitude; gravity, rotation and
+  the spheroid change little over tens of km). Flying the same controls from a handoff
+  state moved by (d lat, d long) lands moved by the same (d lat, d long): 1-2 m residual
+  for a 2 km move, 2-6 m for 5 km (the 20 states checked). So the handoff position enters
+  exactly, as a shift of the landing point;
+- **smoothness**: near an optimized trajectory the touchdown point and velocity are smooth
+  functions of the 25 controls and of the rest of the handoff state (altitude, speed,
+  azimuth, flight-path angle). Central differences give their Jacobians.
+
+For a new state ``q`` and each known state ``i`` (controls ``c_i``, landing ``L_i``), flying
+``c_i`` from ``q`` lands near ``L_i + (p_q - p_i) + G_i (s_q - s_i)`` (``p`` the position,
+``s`` the other four components). The controls ``c_i + dc`` with the least-norm ``dc``
+(controls in units of their search range) for which ``J_i dc`` cancels that offset, and keeps
+the touchdown velocity, aim at the target; the known state needing the smallest ``dc`` is
+chosen (the linearization is best for small steps). Touchdown velocity rows weigh
+``velocity_weight`` m per m/s, as the campaign's cost weighs 1 m/s like 10 m.
+
+**Densification** (:func:`densify`) makes more known states offline: for new handoff states
+it applies the correction, then chord (fixed-Jacobian Newton) iterations with real flights,
+keeps the states that land within ``miss_m`` and ``speed_mps``, and measures their own
+Jacobians, so that a later query finds a closer neighbour. No flight is made when the model
+is asked for controls: the model is evaluated open loop, like the networks.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import shutil
+import tempfile
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+from numpy.typing import NDArray
+
+from mplcli.ann.flight import clip_controls, fly_mpl
+from mplcli.ann.model import Reference
+from mplcli.ann.runs import SPHERICAL
+from mplcli.campaign.controls import DIMS, control_space
+from mplcli.errors import MplcliError
+
+Array = NDArray[np.float64]
+
+FORMAT = "mplcli-first-order"
+FORMAT_VERSION = 1
+#: A local metric scale (m per radian) for latitude and longitude differences. The model
+#: only ever subtracts positions near one target, so any fixed scale near Mars' radius
+#: gives consistent units; this is the MPL deck's equatorial radius.
+METRES_PER_RADIAN = 3393940.0
+#: The handoff-state components other than the position, as columns of SPHERICAL.
+OTHER = (0, 3, 4, 5)  # gdalt, velr, azvelr, gammar
+OTHER_NAMES = tuple(SPHERICAL[j] for j in OTHER)
+#: Central-difference steps of those components (m, m/s, deg, deg).
+STATE_STEPS = (20.0, 1.0, 0.02, 0.05)
+#: Touchdown features: north and east offset from the target (m), then ur, vr, wr (m/s).
+FEATURES = ("north_m", "east_m", "ur", "vr", "wr")
+
+
+def features(final: pd.DataFrame, target: Mapping[str, float]) -> Array:
+    """Touchdown features (:data:`FEATURES`) of final engine states."""
+    lat = final["gdlat"].to_numpy(float)
+    lon = final["long"].to_numpy(float)
+    scale = METRES_PER_RADIAN * np.pi / 180.0
+    north = (lat - target["latrefgd"]) * scale
+    east = (lon - target["lonref"]) * scale * np.cos(np.radians(target["latrefgd"]))
+    return np.column_stack([north, east, *(final[k].to_numpy(float) for k in ("ur", "vr", "wr"))])
+
+
+def position_m(spherical: Array, target: Mapping[str, float]) -> Array:
+    """North and east (m) of handoff states ``(n, 6)`` (SPHERICAL order) from the target."""
+    scale = METRES_PER_RADIAN * np.pi / 180.0
+    north = (spherical[:, 1] - target["latrefgd"]) * scale
+    east = (spherical[:, 2] - target["lonref"]) * scale * np.cos(np.radians(target["latrefgd"]))
+    return np.column_stack([north, east])
+
+
+def _frame(spherical: Array) -> pd.DataFrame:
+    from mplcli.ann.datasets import state_table
+
+    return state_table(spherical)
+
+
+@dataclass(frozen=True, eq=False)
+class Sensitivities:
+    """Known states and the first-order model of their landings (row ``i`` = state ``i``)."""
+
+    spherical: Array  #: (n, 6) handoff states, SPHERICAL order
+    controls: Array  #: (n, 25)
+    landing: Array  #: (n, 5) touchdown features of the state's own controls
+    jacobian: Array  #: (n, 5, 25) d features / d control, per unit of the control's range
+    state_jacobian: Array  #: (n, 5, 4) d features / d (gdalt, velr, azvelr, gammar)
+
+    def __len__(self) -> int:
+        return int(self.spherical.shape[0])
+
+    def arrays(self) -> dict[str, Array]:
+        """The arrays by name (as in ``sensitivity.npz``)."""
+        return {"spherical": self.spherical, "controls": self.controls, "landing": self.landing,
+                "jacobian": self.jacobian, "state_jacobian": self.state_jacobian}  # fmt: skip
+
+    def subset(self, rows: NDArray[np.intp]) -> Sensitivities:
+        """The states at ``rows``."""
+        return Sensitivities(*(a[rows] for a in self.arrays().values()))
+
+    @staticmethod
+    def concat(parts: list[Sensitivities]) -> Sensitivities:
+        """Rows of several tables, in order."""
+        keys = list(parts[0].arrays())
+        return Sensitivities(*(np.concatenate([p.arrays()[k] for p in parts]) for k in keys))
+
+
+def measure(
+    spherical: Array,
+    controls: Array,
+    target: Mapping[str, float],
+    step: float = 0.002,
+    chunk: int = 64,
+    progress: Callable[[int, int], None] | None = None,
+) -> Sensitivities:
+    """Central-difference Jacobians of each state's touchdown (59 flights per state).
+
+    ``step`` is the control step as a fraction of each control's range (a step that would
+    leave the search box is clipped, and the difference divided by the step actually taken).
+    """
+    spherical = np.asarray(spherical, dtype=float)
+    controls = clip_controls(controls)
+    n = len(spherical)
+    if n == 0:
+        raise MplcliError("first-order model: no states to measure")
+    lower, upper = control_space().arrays()
+    span = upper - lower
+    per = 1 + 2 * DIMS + 2 * len(OTHER)
+    landing = np.empty((n, 5))
+    jac = np.zeros((n, 5, DIMS))
+    sjac = np.zeros((n, 5, len(OTHER)))
+    for start in range(0, n, chunk):
+        rows = np.arange(start, min(start + chunk, n))
+        s = np.repeat(spherical[rows], per, axis=0).reshape(len(rows), per, 6)
+        c = np.repeat(controls[rows], per, axis=0).reshape(len(rows), per, DIMS)
+        for k in range(DIMS):
+            c[:, 1 + 2 * k, k] += step * span[k]
+            c[:, 2 + 2 * k, k] -= step * span[k]
+        for b, (j, h) in enumerate(zip(OTHER, STATE_STEPS, strict=True)):
+            s[:, 1 + 2 * DIMS + 2 * b, j] += h
+            s[:, 2 + 2 * DIMS + 2 * b, j] -= h
+        c = clip_controls(c.reshape(-1, DIMS)).reshape(len(rows), per, DIMS)
+        flown = fly_mpl(_frame(s.reshape(-1, 6)), c.reshape(-1, DIMS), target, record=False)
+        f = features(flown.final, target).reshape(len(rows), per, 5)
+        landing[rows] = f[:, 0]
+        for k in range(DIMS):
+            taken = (c[:, 1 + 2 * k, k] - c[:, 2 + 2 * k, k]) / span[k]
+            ok = taken > 0
+            jac[rows, :, k] = np.where(ok[:, None], (f[:, 1 + 2 * k] - f[:, 2 + 2 * k])
+                                       / np.where(ok, taken, 1.0)[:, None], 0.0)  # fmt: skip
+        for b, h in enumerate(STATE_STEPS):
+            o = 1 + 2 * DIMS + 2 * b
+            sjac[rows, :, b] = (f[:, o] - f[:, o + 1]) / (2.0 * h)
+        if progress is not None:
+            progress(int(rows[-1]) + 1, n)
+    return Sensitivities(spherical.copy(), controls.copy(), landing, jac, sjac)
+
+
+def _weights(velocity_weight: float) -> Array:
+    return np.array([1.0, 1.0, velocity_weight, velocity_weight, velocity_weight])
+
+
+def correct(
+    sens: Sensitivities,
+    spherical: Array,
+    target: Mapping[str, float],
+    velocity_weight: float = 10.0,
+) -> tuple[Array, NDArray[np.intp], Array]:
+    """Controls for each new state (rows of ``spherical``), no flight made.
+
+    Returns
+    -------
+    controls : (m, 25), clipped into the search box
+    donor : (m,) row of the known state each correction starts from
+    step : (m,) size of the correction, in units of the controls' ranges
+    """
+    spherical = np.atleast_2d(np.asarray(spherical, dtype=float))
+    lower, upper = control_space().arrays()
+    span = upper - lower
+    w = _weights(velocity_weight)
+    pinv = np.linalg.pinv(sens.jacobian * w[None, :, None])  # (n, 25, 5)
+    known_pos = position_m(sens.spherical, target)
+    query_pos = position_m(spherical, target)
+    out = np.empty((len(spherical), DIMS))
+    donor = np.empty(len(spherical), dtype=np.intp)
+    size = np.empty(len(spherical))
+    for q in range(len(spherical)):
+        moved = np.einsum("nij,nj->ni", sens.state_jacobian,
+                          spherical[q, list(OTHER)] - sens.spherical[:, list(OTHER)])  # fmt: skip
+        offset = moved
+        offset[:, :2] += sens.landing[:, :2] + (query_pos[q] - known_pos)
+        dc = -np.einsum("nij,nj->ni", pinv, offset * w)
+        norms = np.linalg.norm(dc, axis=1)
+        i = int(np.argmin(norms))
+        donor[q], size[q] = i, norms[i]
+        out[q] = sens.controls[i] + dc[i] * span
+    return clip_controls(out), donor, size
+
+
+@dataclass(frozen=True)
+class DensifyResult:
+    """What :func:`densify` made of the new states."""
+
+    known: Sensitivities  #: the new states now solved, with their own sensitivities
+    accepted: NDArray[np.intp]  #: their rows among the new states
+    miss_m: Array  #: per new state, the last measured horizontal miss
+    speed_mps: Array  #: per new state, the last measured touchdown speed
+    flights: int
+
+
+def densify(
+    sens: Sensitivities,
+    spherical: Array,
+    target: Mapping[str, float],
+    iterations: int = 3,
+    miss_m: float = 10.0,
+    speed_mps: float = 2.0,
+    velocity_weight: float = 10.0,
+    progress: Callable[[int, int], None] | None = None,
+) -> DensifyResult:
+    """Solve new states offline: the correction from the nearest known state, then Newton
+    iterations on each state's own central-difference Jacobian (59 flights each). A state
+    is accepted, with the sensitivities measured at its solution, as soon as it lands
+    within ``miss_m`` (horizontal) slower than ``speed_mps``."""
+    spherical = np.asarray(spherical, dtype=float)
+    lower, upper = control_space().arrays()
+    span = upper - lower
+    w = _weights(velocity_weight)
+    c, donor, _ = correct(sens, spherical, target, velocity_weight)
+    want_v = sens.landing[donor, 2:]
+    miss = np.full(len(spherical), np.inf)
+    speed = np.full(len(spherical), np.inf)
+    live = np.arange(len(spherical))
+    found: list[Sensitivities] = []
+    accepted: list[NDArray[np.intp]] = []
+    flights = 0
+    for it in range(iterations + 1):
+        if live.size == 0:
+            break
+        here = measure(spherical[live], c[live], target)
+        flights += live.size * (1 + 2 * DIMS + 2 * len(OTHER))
+        miss[live] = np.hypot(here.landing[:, 0], here.landing[:, 1])
+        speed[live] = np.linalg.norm(here.landing[:, 2:], axis=1)
+        hit = (miss[live] <= miss_m) & (speed[live] <= speed_mps)
+        found.append(here.subset(np.flatnonzero(hit)))
+        accepted.append(live[hit])
+        if progress is not None:
+            progress(it + 1, iterations + 1)
+        if it == iterations:
+            break
+        rest = np.flatnonzero(~hit)
+        live = live[rest]
+        resid = np.hstack([here.landing[rest, :2], here.landing[rest, 2:] - want_v[live]]) * w
+        pinv = np.linalg.pinv(here.jacobian[rest] * w[None, :, None])
+        c[live] = clip_controls(c[live] - np.einsum("nij,nj->ni", pinv, resid) * span)
+    rows = np.concatenate(accepted) if accepted else np.zeros(0, dtype=np.intp)
+    known = Sensitivities.concat(found) if found else sens.subset(np.zeros(0, dtype=np.intp))
+    return DensifyResult(known, rows, miss, speed, flights)
+
+
+@dataclass(frozen=True, eq=False)
+class FirstOrderModel:
+    """A first-order generator on disk (``mplcli train-ann --kind first-order``)."""
+
+    sens: Sensitivities
+    reference: Reference
+    target: dict[str, float]
+    velocity_weight: float = 10.0
+    meta: dict[str, Any] = field(default_factory=dict)
+    kind: str = "first-order"
+
+    def identity(self) -> str:
+        """sha256 of the known states, their controls and sensitivities."""
+        h = hashlib.sha256(self.kind.encode())
+        for a in self.sens.arrays().values():
+            h.update(np.ascontiguousarray(a, dtype=np.float64).tobytes())
+        h.update(repr(self.velocity_weight).encode())
+        return h.hexdigest()
+
+    def controls(self, states: pd.DataFrame) -> tuple[Array, NDArray[np.intp], Array]:
+        """Controls, donor rows and correction sizes for a states table."""
+        return correct(self.sens, states[list(SPHERICAL)].to_numpy(float), self.target,
+                       self.velocity_weight)  # fmt: skip
+
+
+def is_first_order(path: str | Path) -> bool:
+    """Whether ``path`` is a first-order model directory."""
+    return (Path(path) / "first_order.json").is_file()
+
+
+def save(model: FirstOrderModel, path: str | Path, extra_files: dict[str, bytes] | None = None
+         ) -> Path:  # fmt: skip
+    """Write the model directory atomically (replacing an older first-order model there)."""
+    out = Path(path)
+    parent = out.parent if str(out.parent) else Path(".")
+    if not parent.is_dir():
+        raise MplcliError(f"-o {out}: directory {parent} does not exist")
+    if out.exists() and not is_first_order(out):
+        raise MplcliError(f"-o {out}: exists and is not a first-order model; not replacing it")
+    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=parent))
+    try:
+        with (tmp / "sensitivity.npz").open("wb") as fh:
+            np.savez(fh, **model.sens.arrays())  # type: ignore[arg-type]
+        with (tmp / "reference.npz").open("wb") as fh:
+            np.savez(fh, **model.reference.arrays())  # type: ignore[arg-type]
+        meta = {"format": FORMAT, "version": FORMAT_VERSION, "kind": model.kind,
+                "target": model.target, "velocity_weight": model.velocity_weight,
+                "identity": model.identity(), **model.meta}  # fmt: skip
+        (tmp / "first_order.json").write_text(json.dumps(meta, indent=2) + "\n")
+        for name, data in (extra_files or {}).items():
+            (tmp / name).write_bytes(data)
+        os.chmod(tmp, 0o755)
+        if out.exists():
+            old = Path(tempfile.mkdtemp(prefix=f".{out.name}.old.", dir=parent))
+            os.replace(out, old / "model")
+            os.replace(tmp, out)
+            shutil.rmtree(old, ignore_errors=True)
+        else:
+            os.replace(tmp, out)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    return out
+
+
+def load(path: str | Path) -> FirstOrderModel:
+    """Read a directory written by :func:`save`."""
+    root = Path(path)
+    meta_path = root / "first_order.json"
+    try:
+        meta = json.loads(meta_path.read_text())
+    except (OSError, json.JSONDecodeError) as exc:
+        raise MplcliError(f"{meta_path}: unreadable ({exc})") from None
+    if not isinstance(meta, dict) or meta.get("format") != FORMAT:
+        raise MplcliError(f"{meta_path}: not an mplcli first-order model")
+    if meta.get("version") != FORMAT_VERSION:
+        raise MplcliError(f"{meta_path}: format version {meta.get('version')} unsupported")
+    arrays: dict[str, dict[str, np.ndarray]] = {}
+    for name, fields in (("sensitivity", Sensitivities.__dataclass_fields__),
+                         ("reference", Reference.__dataclass_fields__)):  # fmt: skip
+        p = root / f"{name}.npz"
+        if not p.is_file():
+            raise MplcliError(f"{p}: missing")
+        with np.load(p) as data:
+            arrays[name] = {k: data[k] for k in fields if k in data.files}
+    try:
+        sens = Sensitivities(**arrays["sensitivity"])
+        reference = Reference(**arrays["reference"])
+        core = {"format", "version", "kind", "target", "velocity_weight", "identity"}
+        model = FirstOrderModel(
+            sens=sens, reference=reference,
+            target={k: float(v) for k, v in meta["target"].items()},
+            velocity_weight=float(meta["velocity_weight"]),
+            meta={k: v for k, v in meta.items() if k not in core},
+        )  # fmt: skip
+    except (KeyError, TypeError, ValueError) as exc:
+        raise MplcliError(f"{root}: incomplete first-order model ({exc})") from None
+    if meta.get("identity") != model.identity():
+        raise MplcliError(f"{meta_path}: the arrays do not belong to this first_order.json")
+    return model
+
+
+def load_generator(path: str | Path) -> Any:
+    """A first-order model or an ANNTraG network model, whichever ``path`` holds."""
+    if is_first_order(path):
+        return load(path)
+    from mplcli.ann.model import load_model
+
+    return load_model(path)

@@ -1,0 +1,149 @@
+"""The first-order generator: translation invariance of the landing (the fact it rests on),
+the correction and the Newton densification aiming a moved state at the target, save/load,
+and train-ann / evaluate-ann / warm start end to end on a tiny campaign."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+from click.testing import CliRunner
+
+from mplcli.ann import firstorder as fo
+from mplcli.ann.datasets import state_table
+from mplcli.ann.flight import fly_mpl
+from mplcli.ann.runs import SPHERICAL
+from mplcli.campaign.config import load_config
+from mplcli.campaign.controls import DEFAULT_TARGET, NAMES, control_space
+from mplcli.campaign.runner import RunSpec, run_campaign
+from mplcli.cli import cli
+from mplcli.errors import MplcliError
+from mplcli.pipeline.states import load_states
+
+SCALE = fo.METRES_PER_RADIAN * np.pi / 180.0
+
+
+def _moved(spherical: np.ndarray, north_m: float, east_m: float) -> np.ndarray:
+    out = np.array(spherical, dtype=float, copy=True)
+    out[..., 1] += north_m / SCALE
+    out[..., 2] += east_m / (SCALE * np.cos(np.radians(DEFAULT_TARGET["latrefgd"])))
+    return out
+
+
+@pytest.fixture(scope="module")
+def known() -> fo.Sensitivities:
+    """One bundled state with banked mid-range controls, and its sensitivities."""
+    states, _ = load_states(None)
+    spherical = states[list(SPHERICAL)].to_numpy(float)[[0]]
+    lower, upper = control_space().arrays()
+    controls = 0.5 * (lower + upper)[None, :]
+    controls[0, NAMES.index("b1") : NAMES.index("b3") + 1] = [20.0, -15.0, 10.0]
+    return fo.measure(spherical, controls, DEFAULT_TARGET)
+
+
+def _fly(spherical: np.ndarray, controls: np.ndarray) -> np.ndarray:
+    return fo.features(fly_mpl(state_table(spherical), controls, DEFAULT_TARGET,
+                               record=False).final, DEFAULT_TARGET)  # fmt: skip
+
+
+def test_a_moved_handoff_lands_moved_by_the_same_amount(known: fo.Sensitivities) -> None:
+    moved = _moved(known.spherical, 2000.0, -1500.0)
+    here = _fly(known.spherical, known.controls)[0]
+    there = _fly(moved, known.controls)[0]
+    assert here[:2] == pytest.approx(known.landing[0, :2], abs=1e-6)
+    # 2.5 km move: the landing moves by the same 2.5 km within a few metres
+    assert np.hypot(*(there[:2] - here[:2] - [2000.0, -1500.0])) < 5.0
+    assert np.abs(there[2:] - here[2:]).max() < 0.2
+
+
+def test_correction_aims_a_moved_state_at_the_target(known: fo.Sensitivities) -> None:
+    # the known state moved so that its own controls land exactly on the target ...
+    on_target = _moved(known.spherical, -known.landing[0, 0], -known.landing[0, 1])
+    c, donor, step = fo.correct(known, on_target, DEFAULT_TARGET)
+    assert donor.tolist() == [0] and step[0] < 1e-9
+    np.testing.assert_allclose(c, known.controls, atol=1e-9)
+    assert np.hypot(*_fly(on_target, c)[0, :2]) < 5.0
+    # ... then 400 m further and 60 m higher: uncorrected it misses by ~400 m, corrected
+    # (first order, no flight) it lands far closer
+    query = _moved(on_target, 300.0, 260.0)
+    query[:, 0] += 60.0
+    plain = np.hypot(*_fly(query, known.controls)[0, :2])
+    c, _, step = fo.correct(known, query, DEFAULT_TARGET)
+    fixed = np.hypot(*_fly(query, c)[0, :2])
+    assert plain > 300.0 and 0 < step[0] < 0.1
+    assert fixed < 0.2 * plain
+
+
+def test_densify_solves_a_moved_state_with_newton(known: fo.Sensitivities) -> None:
+    query = _moved(known.spherical, -known.landing[0, 0] + 700.0, -known.landing[0, 1] - 500.0)
+    query[:, 3] += 3.0
+    res = fo.densify(known, query, DEFAULT_TARGET, iterations=3, miss_m=10.0, speed_mps=1e9)
+    assert res.accepted.tolist() == [0] and res.miss_m[0] <= 10.0
+    # the accepted state carries sensitivities measured at its own solution
+    assert len(res.known) == 1 and np.hypot(*res.known.landing[0, :2]) <= 10.0
+    assert np.hypot(*_fly(query, res.known.controls)[0, :2]) <= 10.0
+
+
+@pytest.fixture(scope="module")
+def campaign(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    states, _ = load_states(None)
+    table = states.iloc[[3, 4]].reset_index(drop=True)
+    table["source_index"] = np.array([3, 4], dtype=np.int64)
+    out = tmp_path_factory.mktemp("fo_campaign") / "run"
+    run_campaign(RunSpec(out, load_config(overrides={"pso": {"particles": 6, "epochs": 3}}),
+                         seed=5), table, "2 states", progress=False)  # fmt: skip
+    return out
+
+
+def _invoke(*args: str) -> tuple[int, str]:
+    result = CliRunner().invoke(cli, list(args), catch_exceptions=False)
+    return result.exit_code, result.output
+
+
+def test_train_evaluate_and_warm_start_end_to_end(campaign: Path, tmp_path: Path) -> None:
+    model_dir = tmp_path / "fo"
+    code, text = _invoke("train-ann", str(campaign), "--kind", "first-order", "-o",
+                         str(model_dir), "--success-m", "1e9", "--success-mps", "1e9",
+                         "--densify", "2", "--densify-rounds", "1", "--densify-iterations",
+                         "1", "--no-progress")  # fmt: skip
+    assert code == 0, text
+    assert "2 optimized in the runs" in text
+    model = fo.load(model_dir)
+    states, _ = load_states(None)
+    probe = states.iloc[[10, 11]].reset_index(drop=True)
+    again = fo.load(model_dir)
+    np.testing.assert_array_equal(model.controls(probe)[0], again.controls(probe)[0])
+    assert model.identity() == again.identity()
+    out = tmp_path / "eval"
+    code, text = _invoke("evaluate-ann", str(model_dir), "--n", "3", "--out", str(out),
+                         "--no-progress", "--plots", "0")  # fmt: skip
+    assert code == 0, text
+    res = pd.read_parquet(out / "results.parquet")
+    assert len(res) == 3 and (res["kind"] == "first-order").all()
+    assert np.isfinite(res["miss_distance_m"]).all() and (res["correction_step"] >= 0).all()
+    # the evaluation never draws a state the model knows or tried to densify
+    seen = model.reference.run_spherical
+    assert seen is not None and len(seen) == 4
+    assert not np.isin(res["initial_gdalt"].to_numpy(), seen[:, 0]).any()
+    from mplcli.ann.warmstart import centres
+
+    rows, label = centres(model_dir, probe, load_config())
+    np.testing.assert_array_equal(rows, model.controls(probe)[0])
+    assert "first-order" in label
+
+
+def test_bad_first_order_inputs(campaign: Path, tmp_path: Path) -> None:
+    with pytest.raises(MplcliError, match="--fd-step"):
+        from mplcli.ann.firstorder_build import FirstOrderOptions
+
+        FirstOrderOptions(step=0.5)
+    with pytest.raises(MplcliError, match="landed within 10 m"):
+        _invoke("train-ann", str(campaign), "--kind", "first-order", "-o", str(tmp_path / "m"),
+                "--no-progress")  # fmt: skip
+    broken = tmp_path / "broken"
+    broken.mkdir()
+    (broken / "first_order.json").write_text("{}")
+    with pytest.raises(MplcliError, match="not an mplcli first-order model"):
+        fo.load(broken)
