@@ -147,3 +147,44 @@ def test_bad_first_order_inputs(campaign: Path, tmp_path: Path) -> None:
     (broken / "first_order.json").write_text("{}")
     with pytest.raises(MplcliError, match="not an mplcli first-order model"):
         fo.load(broken)
+
+
+def test_densify_resumes_after_an_interruption(
+    campaign: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from mplcli.ann import firstorder_build as fb
+
+    opts = fb.FirstOrderOptions(densify=3, densify_rounds=1, densify_iterations=1, chunk=1,
+                                densify_speed_mps=1e9)  # fmt: skip
+    loose = {"success_m": 1e9, "success_mps": 1e9}
+    (tmp_path / "a").mkdir()
+    whole = fb.build((str(campaign),), str(tmp_path / "a" / "m"), opts, **loose)  # type: ignore[arg-type]
+    calls = {"n": 0}
+    real = fb._densify_chunk
+
+    def flaky(task):  # type: ignore[no-untyped-def]
+        calls["n"] += 1
+        if calls["n"] == 2:
+            raise KeyboardInterrupt
+        return real(task)
+
+    monkeypatch.setattr(fb, "_densify_chunk", flaky)
+    out = tmp_path / "b" / "m"
+    out.parent.mkdir()
+    with pytest.raises(KeyboardInterrupt):
+        fb.build((str(campaign),), str(out), opts, **loose)  # type: ignore[arg-type]
+    work = fb._work_path(out)
+    assert sorted(p.name for p in (work / "r0").iterdir()) == ["chunk_0000.npz"]
+    assert not out.exists()  # no partial model
+    with pytest.raises(MplcliError, match="other options"):
+        fb.build((str(campaign),), str(out), replace_opts(opts, chunk=2), **loose)  # type: ignore[arg-type]
+    monkeypatch.setattr(fb, "_densify_chunk", real)
+    resumed = fb.build((str(campaign),), str(out), opts, **loose)  # type: ignore[arg-type]
+    assert resumed.model.identity() == whole.model.identity()
+    assert resumed.densified == whole.densified == 3 and not work.exists()
+
+
+def replace_opts(opts, **changes):  # type: ignore[no-untyped-def]
+    from dataclasses import replace
+
+    return replace(opts, **changes)

@@ -228,50 +228,79 @@ def densify(
     sens: Sensitivities,
     spherical: Array,
     target: Mapping[str, float],
-    iterations: int = 3,
+    iterations: int = 25,
     miss_m: float = 10.0,
     speed_mps: float = 2.0,
     velocity_weight: float = 10.0,
-    progress: Callable[[int, int], None] | None = None,
+    trust: float = 0.03,
 ) -> DensifyResult:
-    """Solve new states offline: the correction from the nearest known state, then Newton
-    iterations on each state's own central-difference Jacobian (59 flights each). A state
-    is accepted, with the sensitivities measured at its solution, as soon as it lands
-    within ``miss_m`` (horizontal) slower than ``speed_mps``."""
+    """Solve new states offline (see the module docstring): the correction from the nearest
+    known state; the Jacobian measured there (central differences, 59 flights); then up to
+    ``iterations`` quasi-Newton steps of one flight each (Broyden updates of that Jacobian,
+    least-norm steps of at most ``trust`` of the controls' ranges, the trust halved after a
+    step that did not improve ``miss + velocity_weight * |v - v_donor|``). A state that lands
+    within ``miss_m`` (horizontal) slower than ``speed_mps`` is accepted, with sensitivities
+    measured again at its solution."""
     spherical = np.asarray(spherical, dtype=float)
+    n = len(spherical)
     lower, upper = control_space().arrays()
     span = upper - lower
     w = _weights(velocity_weight)
     c, donor, _ = correct(sens, spherical, target, velocity_weight)
     want_v = sens.landing[donor, 2:]
-    miss = np.full(len(spherical), np.inf)
-    speed = np.full(len(spherical), np.inf)
-    live = np.arange(len(spherical))
-    found: list[Sensitivities] = []
-    accepted: list[NDArray[np.intp]] = []
-    flights = 0
-    for it in range(iterations + 1):
+    here = measure(spherical, c, target)
+    flights = n * (1 + 2 * DIMS + 2 * len(OTHER))
+    jac = here.jacobian.copy()
+    f = here.landing.copy()
+    radius = np.full(n, trust)
+
+    def score(feat: Array, rows: NDArray[np.intp]) -> Array:
+        return np.asarray(
+            np.hypot(feat[:, 0], feat[:, 1])
+            + velocity_weight * np.linalg.norm(feat[:, 2:] - want_v[rows], axis=1)
+        )
+
+    def solved(feat: Array) -> NDArray[np.bool_]:
+        return np.asarray(
+            (np.hypot(feat[:, 0], feat[:, 1]) <= miss_m)
+            & (np.linalg.norm(feat[:, 2:], axis=1) <= speed_mps)
+        )
+
+    best = score(f, np.arange(n))
+    done = solved(f)
+    frame = _frame(spherical)
+    for _ in range(iterations):
+        live = np.flatnonzero(~done)
         if live.size == 0:
             break
-        here = measure(spherical[live], c[live], target)
-        flights += live.size * (1 + 2 * DIMS + 2 * len(OTHER))
-        miss[live] = np.hypot(here.landing[:, 0], here.landing[:, 1])
-        speed[live] = np.linalg.norm(here.landing[:, 2:], axis=1)
-        hit = (miss[live] <= miss_m) & (speed[live] <= speed_mps)
-        found.append(here.subset(np.flatnonzero(hit)))
-        accepted.append(live[hit])
-        if progress is not None:
-            progress(it + 1, iterations + 1)
-        if it == iterations:
-            break
-        rest = np.flatnonzero(~hit)
-        live = live[rest]
-        resid = np.hstack([here.landing[rest, :2], here.landing[rest, 2:] - want_v[live]]) * w
-        pinv = np.linalg.pinv(here.jacobian[rest] * w[None, :, None])
-        c[live] = clip_controls(c[live] - np.einsum("nij,nj->ni", pinv, resid) * span)
-    rows = np.concatenate(accepted) if accepted else np.zeros(0, dtype=np.intp)
-    known = Sensitivities.concat(found) if found else sens.subset(np.zeros(0, dtype=np.intp))
-    return DensifyResult(known, rows, miss, speed, flights)
+        resid = np.hstack([f[live, :2], f[live, 2:] - want_v[live]]) * w
+        step = -np.einsum("nij,nj->ni", np.linalg.pinv(jac[live] * w[None, :, None]), resid)
+        norm = np.linalg.norm(step, axis=1)
+        step *= np.minimum(1.0, radius[live] / np.maximum(norm, 1e-300))[:, None]
+        trial = clip_controls(c[live] + step * span)
+        du = (trial - c[live]) / span
+        flown = fly_mpl(frame.iloc[live].reset_index(drop=True), trial, target, record=False)
+        flights += live.size
+        ft = features(flown.final, target)
+        # Broyden's update of the Jacobian along the step actually taken
+        dd = np.einsum("ni,ni->n", du, du)
+        ok = dd > 0
+        err = (ft - f[live]) - np.einsum("nij,nj->ni", jac[live], du)
+        jac[live[ok]] += err[ok, :, None] * du[ok, None, :] / dd[ok, None, None]
+        st = score(ft, live)
+        better = st < best[live]
+        rows = live[better]
+        c[rows], f[rows], best[rows] = trial[better], ft[better], st[better]
+        radius[live[~better]] *= 0.5
+        done[rows] = solved(ft[better])
+    accepted = np.flatnonzero(done)
+    known = measure(spherical[accepted], c[accepted], target) if accepted.size else \
+        sens.subset(np.zeros(0, dtype=np.intp))  # fmt: skip
+    flights += accepted.size * (1 + 2 * DIMS + 2 * len(OTHER))
+    keep = solved(known.landing) if accepted.size else np.zeros(0, dtype=bool)
+    miss = np.hypot(f[:, 0], f[:, 1])
+    speed = np.linalg.norm(f[:, 2:], axis=1)
+    return DensifyResult(known.subset(np.flatnonzero(keep)), accepted[keep], miss, speed, flights)
 
 
 @dataclass(frozen=True, eq=False)

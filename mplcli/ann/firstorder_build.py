@@ -3,8 +3,12 @@ more states offline (densification), and save the model (:mod:`mplcli.ann.firsto
 
 from __future__ import annotations
 
+import json
+import os
+import shutil
+import tempfile
 from collections.abc import Callable
-from dataclasses import dataclass, replace
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -15,6 +19,7 @@ from mplcli.ann import datasets as ds
 from mplcli.ann import firstorder as fo
 from mplcli.ann.flight import fly_mpl
 from mplcli.ann.runs import SPHERICAL, TrainingSet, load_runs, match_states
+from mplcli.campaign.runner import map_unordered
 from mplcli.errors import MplcliError
 from mplcli.pipeline.states import load_states
 
@@ -28,9 +33,11 @@ class FirstOrderOptions:
     densify: int = 0
     densify_states: str | None = None
     densify_rounds: int = 2
-    densify_iterations: int = 3
+    densify_iterations: int = 25
     densify_speed_mps: float = 2.0
     seed: int = 0
+    workers: int = 1
+    chunk: int = 50
 
     def __post_init__(self) -> None:
         if not 0 < self.step < 0.1:
@@ -40,6 +47,12 @@ class FirstOrderOptions:
         if self.densify < 0 or self.densify_rounds < 1 or self.densify_iterations < 0:
             raise MplcliError("--densify must be >= 0, --densify-rounds >= 1, "
                               "--densify-iterations >= 0")  # fmt: skip
+        if self.workers < 1 or self.chunk < 1:
+            raise MplcliError(f"--workers must be >= 1, got {self.workers}")
+
+    def identity(self) -> dict[str, Any]:
+        """What a resumed densification must share with the interrupted one."""
+        return {k: v for k, v in asdict(self).items() if k not in ("workers",)}
 
 
 @dataclass(frozen=True, eq=False)
@@ -117,12 +130,12 @@ def build(
         cand = _candidates(ts, opts)
         candidates = len(cand)
         seen_spherical.append(cand[list(SPHERICAL)].to_numpy(float))
+        work = _work_dir(Path(output), opts, ts)
         for r, rows in enumerate(np.array_split(np.arange(len(cand)), opts.densify_rounds)):
             part = cand.iloc[rows].reset_index(drop=True)
-            res = fo.densify(sens, part[list(SPHERICAL)].to_numpy(float), target,
-                             opts.densify_iterations, success_m, opts.densify_speed_mps,
-                             opts.velocity_weight)  # fmt: skip
-            flights += res.flights
+            res, n_flights = _densify_round(sens, part, target, opts, success_m, work / f"r{r}",
+                                            echo is not None)  # fmt: skip
+            flights += n_flights
             if len(res.known):
                 flown = fly_mpl(ds.state_table(res.known.spherical), res.known.controls, target)
                 flights += len(res.known)
@@ -154,4 +167,112 @@ def build(
     }  # fmt: skip
     model = fo.FirstOrderModel(sens, reference, target, opts.velocity_weight, meta)
     path = fo.save(model, output)
+    if opts.densify:
+        shutil.rmtree(_work_path(Path(output)), ignore_errors=True)
     return FirstOrderResult(model, path, len(ts), len(sens), densified, candidates, flights)
+
+
+def _work_path(output: Path) -> Path:
+    return output.with_name(f".{output.name}.densify")
+
+
+def _work_dir(output: Path, opts: FirstOrderOptions, ts: TrainingSet) -> Path:
+    """The densification's resumable parts (removed once the model is saved); a leftover
+    from other options or runs is refused."""
+    work = _work_path(output)
+    identity = {"options": opts.identity(), "runs": list(ts.sources)}
+    path = work / "identity.json"
+    if path.is_file():
+        try:
+            old = json.loads(path.read_text())
+        except (OSError, json.JSONDecodeError):
+            old = None
+        if old != json.loads(json.dumps(identity)):
+            raise MplcliError(
+                f"{work} holds an interrupted densification with other options or runs; "
+                "delete it, or rerun with the same options to resume it"
+            )
+        return work
+    work.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(identity, indent=2) + "\n")
+    return work
+
+
+_Task = tuple[fo.Sensitivities, np.ndarray, dict[str, float], FirstOrderOptions, float, int]
+
+
+def _densify_chunk(task: _Task) -> tuple[int, fo.DensifyResult]:
+    sens, spherical, target, opts, miss_m, index = task
+    res = fo.densify(sens, spherical, target, opts.densify_iterations, miss_m,
+                     opts.densify_speed_mps, opts.velocity_weight)  # fmt: skip
+    return index, res
+
+
+def _save_chunk(path: Path, res: fo.DensifyResult) -> None:
+    tmp = Path(tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)[1])
+    try:
+        with tmp.open("wb") as fh:
+            arrays: dict[str, Any] = {
+                "accepted": res.accepted,
+                "miss_m": res.miss_m,
+                "speed_mps": res.speed_mps,
+                "flights": np.array(res.flights),
+                **res.known.arrays(),
+            }
+            np.savez(fh, **arrays)
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+
+
+def _load_chunk(path: Path) -> fo.DensifyResult:
+    with np.load(path) as d:
+        known = fo.Sensitivities(*(d[k] for k in fo.Sensitivities.__dataclass_fields__))
+        return fo.DensifyResult(known, d["accepted"], d["miss_m"], d["speed_mps"],
+                                int(d["flights"]))  # fmt: skip
+
+
+def _densify_round(
+    sens: fo.Sensitivities,
+    part: pd.DataFrame,
+    target: dict[str, float],
+    opts: FirstOrderOptions,
+    miss_m: float,
+    work: Path,
+    progress: bool,
+) -> tuple[fo.DensifyResult, int]:
+    """One round over ``part`` in chunks (in worker processes), each chunk saved atomically
+    as it finishes and reused by a rerun; the result is in ``part``'s row order whatever the
+    workers or the order they finish in."""
+    work.mkdir(parents=True, exist_ok=True)
+    spherical = part[list(SPHERICAL)].to_numpy(float)
+    bounds = list(range(0, len(part), opts.chunk))
+    results: dict[int, fo.DensifyResult] = {}
+    for k in range(len(bounds)):
+        path = work / f"chunk_{k:04d}.npz"
+        if path.is_file():
+            results[k] = _load_chunk(path)
+    tasks = [(sens, spherical[b : b + opts.chunk], target, opts, miss_m, k)
+             for k, b in enumerate(bounds) if k not in results]  # fmt: skip
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=len(bounds), initial=len(results), unit="chunk", desc="densify")
+    try:
+        for k, res in map_unordered(_densify_chunk, tasks, opts.workers):
+            _save_chunk(work / f"chunk_{k:04d}.npz", res)
+            results[k] = res
+            if bar is not None:
+                bar.update(1)
+    finally:
+        if bar is not None:
+            bar.close()
+    ordered = [results[k] for k in range(len(bounds))]
+    known = fo.Sensitivities.concat([r.known for r in ordered])
+    accepted = np.concatenate([r.accepted + b for r, b in zip(ordered, bounds, strict=True)])
+    merged = fo.DensifyResult(known, accepted, np.concatenate([r.miss_m for r in ordered]),
+                              np.concatenate([r.speed_mps for r in ordered]),
+                              sum(r.flights for r in ordered))  # fmt: skip
+    return merged, merged.flights

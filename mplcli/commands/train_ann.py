@@ -179,9 +179,16 @@ def _hidden(ctx: click.Context, param: click.Parameter, value: str) -> tuple[int
 @click.option(
     "--densify-iterations",
     type=int,
-    default=3,
+    default=25,
     show_default=True,
-    help="first-order --densify: Newton iterations per state.",
+    help="first-order --densify: quasi-Newton iterations (one flight each) per state.",
+)
+@click.option(
+    "--workers",
+    type=int,
+    default=1,
+    show_default=True,
+    help="first-order --densify: worker processes (results do not depend on it).",
 )
 @click.option("--no-progress", is_flag=True, help="No progress bar.")
 def train_ann(runs: tuple[Path, ...], kind: str, output: Path, hidden: tuple[int, ...],
@@ -191,7 +198,7 @@ def train_ann(runs: tuple[Path, ...], kind: str, output: Path, hidden: tuple[int
               config_flags: bool, sample_s: float, success_m: float, success_mps: float,
               similarity_width: float, fd_step: float, velocity_weight: float, densify: int,
               densify_states: Path | None, densify_rounds: int, densify_iterations: int,
-              no_progress: bool) -> None:  # fmt: skip
+              workers: int, no_progress: bool) -> None:  # fmt: skip
     """Train a neural reference-trajectory generator on the campaign directories RUN...
 
     The training data are the runs' results.parquet and trajectories.parquet (from
@@ -205,6 +212,7 @@ def train_ann(runs: tuple[Path, ...], kind: str, output: Path, hidden: tuple[int
             step=fd_step, velocity_weight=velocity_weight, densify=densify,
             densify_states=None if densify_states is None else str(densify_states),
             densify_rounds=densify_rounds, densify_iterations=densify_iterations, seed=seed,
+            workers=workers,
         )  # fmt: skip
         say = None if no_progress else (lambda m: click.echo(m, err=True))
         fo = build(tuple(str(r) for r in runs), str(output), opts, success_m, success_mps, say)
