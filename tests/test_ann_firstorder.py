@@ -4,6 +4,7 @@ and train-ann / evaluate-ann / warm start end to end on a tiny campaign."""
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import numpy as np
@@ -132,6 +133,17 @@ def test_train_evaluate_and_warm_start_end_to_end(campaign: Path, tmp_path: Path
     rows, label = centres(model_dir, probe, load_config())
     np.testing.assert_array_equal(rows, model.controls(probe)[0])
     assert "first-order" in label
+    # optimize --warm-start: a first-order source gets its tight ball and slow swarm
+    states_file = tmp_path / "one.parquet"
+    probe.iloc[:1].to_parquet(states_file)
+    warm = tmp_path / "warm"
+    code, text = _invoke("optimize", str(states_file), "--out", str(warm), "--particles", "6",
+                         "--epochs", "2", "--workers", "1", "--quiet", "--warm-start",
+                         str(model_dir), "--warm-start-seeds", "3")  # fmt: skip
+    assert code == 0, text
+    manifest = json.loads((warm / "manifest.json").read_text())
+    assert manifest["config"]["pso"]["max_velocity_fraction"] == 0.005
+    assert "spread 0.003" in manifest["warm_start"]
 
 
 def test_bad_first_order_inputs(campaign: Path, tmp_path: Path) -> None:

@@ -150,7 +150,8 @@ def build(
                 f"new states solved (<= {success_m:g} m, <= {opts.densify_speed_mps:g} m/s); "
                 f"{len(sens)} known")  # fmt: skip
     known = _known_set(ts, sens, source_index, tuple(trajectories), miss)
-    reference = ds.build_reference(known, known.trajectories)
+    # a 5 s grid: the references only serve plots here, and thousands of states are known
+    reference = ds.build_reference(known, known.trajectories, step_s=5.0)
     reference = replace(reference, run_spherical=np.vstack(seen_spherical))
     meta: dict[str, Any] = {
         "training": {

@@ -82,6 +82,24 @@ class WarmStartOptions:
                 "velocity_fraction": self.velocity_fraction}  # fmt: skip
 
 
+#: Seed ball and velocity limit per kind of source (``mplcli bench warm-start``, 24 held-out
+#: states): a first-order generator's centres land a median ~40 m off, and a tight ball with
+#: a slow swarm polishes them (0.003 / 0.005: median 144 evaluations to 10 m against 312 at
+#: 0.003 / 0.02 and 480 at 0.01 / 0.02); a network's or a nearest state's centres are
+#: kilometres off and need the wider ball (the nearest campaign state: 4.0x at 0.01 / 0.02,
+#: 1.5x at 0.003 / 0.005).
+DEFAULT_SPREAD = {"first-order": 0.003, "other": 0.01}
+DEFAULT_VELOCITY = {"first-order": 0.005, "other": 0.02}
+
+
+def source_defaults(source: str | Path) -> tuple[float, float]:
+    """The ball spread and velocity limit a warm start from ``source`` uses by default."""
+    from mplcli.ann.firstorder import is_first_order
+
+    key = "first-order" if is_first_order(source) else "other"
+    return DEFAULT_SPREAD[key], DEFAULT_VELOCITY[key]
+
+
 def state_generator(seed: int, state_id: int) -> np.random.Generator:
     """The warm-start stream of one state: ``SeedSequence(seed, spawn_key=(state_id, 2**31))``."""
     return np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(state_id, WARM_KEY)))

@@ -24,10 +24,12 @@ import click
 @click.option("--seed", type=int, default=0, show_default=True)
 @click.option("--seeds", "count", type=int, default=24, show_default=True,
               help="Particles seeded per swarm.")  # fmt: skip
-@click.option("--spread", type=float, default=0.01, show_default=True,
-              help="Seed ball's standard deviation, fraction of each control's range.")  # fmt: skip
-@click.option("--velocity", type=float, default=0.02, show_default=True,
-              help="Warm swarm's velocity limit, fraction of each range (0: config).")  # fmt: skip
+@click.option("--spread", type=float, default=None,
+              help="Seed ball's standard deviation, fraction of each control's range "
+                   "[default: 0.003 from a first-order model, else 0.01].")  # fmt: skip
+@click.option("--velocity", type=float, default=None,
+              help="Warm swarm's velocity limit, fraction of each range, 0: config "
+                   "[default: 0.005 from a first-order model, else 0.02].")  # fmt: skip
 @click.option("--goal-m", type=float, default=10.0, show_default=True)
 @click.option("--epochs", type=int, help="PSO epoch budget per run (default: the config's).")
 @click.option("--config", "config_path", type=click.Path(dir_okay=False, path_type=Path),
@@ -36,7 +38,8 @@ import click
               help="Also write the per-state table (Parquet).")  # fmt: skip
 @click.option("--no-progress", is_flag=True, help="No progress bar.")
 def bench_warm_start(source: Path, n: int, states_path: Path | None, seed: int, count: int,
-                     spread: float, velocity: float, goal_m: float, epochs: int | None,
+                     spread: float | None, velocity: float | None, goal_m: float,
+                     epochs: int | None,
                      config_path: Path | None, output: Path | None,
                      no_progress: bool) -> None:  # fmt: skip
     """Evaluations the campaign's PSO needs to reach --goal-m, cold vs warm-started by SOURCE
@@ -50,6 +53,11 @@ def bench_warm_start(source: Path, n: int, states_path: Path | None, seed: int, 
     if epochs is not None:
         overrides["pso"]["epochs"] = epochs
     config = load_config(config_path, overrides)
+    from mplcli.ann.warmstart import source_defaults
+
+    spread0, velocity0 = source_defaults(source)
+    spread = spread0 if spread is None else spread
+    velocity = velocity0 if velocity is None else velocity
     options = WarmStartOptions(count, spread, velocity if velocity > 0 else None)
     states, label = held_out_states(source, states_path, n, seed)
     table = measure(source, states, config, options, goal_m, seed, progress=not no_progress)

@@ -75,7 +75,8 @@ def evaluate_ann(model: Path, states: Path | None, n: int, seed: int, out_dir: P
 
     discrete: the network's controls fly the MPL deck; continuous: the network flies the
     generic one-event deck open loop at 10 Hz; interpolated: the superposed controls fly the
-    MPL deck. Writes results.parquet (one row per state), trajectories, references,
+    MPL deck; first-order (no network): the corrected controls fly the MPL deck. Writes
+    results.parquet (one row per state), trajectories, references,
     summary.json and plots to --out; prints the miss-distance table.
     """
     from mplcli.ann.evaluate import EvalConfig, run
@@ -86,7 +87,8 @@ def evaluate_ann(model: Path, states: Path | None, n: int, seed: int, out_dir: P
                      progress=not no_progress)  # fmt: skip
     result = run(cfg)
     s = result.summary
-    click.echo(f"{s['kind']} ANNTraG {model} on {s['states']} states ({s['states_source']}):")
+    name = "first-order generator" if s["kind"] == "first-order" else f"{s['kind']} ANNTraG"
+    click.echo(f"{name} {model} on {s['states']} states ({s['states_source']}):")
     click.echo("  distance to target   % of states")
     for label, pct in s["miss_table_percent"].items():
         click.echo(f"  {label:<20} {pct:5.1f}")

@@ -69,10 +69,12 @@ import click
     show_default=True,
     help="Particles seeded per swarm.",
 )
-@click.option("--warm-start-spread", type=float, default=0.01, show_default=True,
-              help="Seed ball's standard deviation, fraction of each control's range.")  # fmt: skip
-@click.option("--warm-start-velocity", type=float, default=0.02, show_default=True,
-              help="Warm swarms' [pso] max_velocity_fraction (0: the config's).")  # fmt: skip
+@click.option("--warm-start-spread", type=float, default=None,
+              help="Seed ball's standard deviation, fraction of each control's range "
+                   "[default: 0.003 from a first-order model, else 0.01].")  # fmt: skip
+@click.option("--warm-start-velocity", type=float, default=None,
+              help="Warm swarms' [pso] max_velocity_fraction, 0: the config's "
+                   "[default: 0.005 from a first-order model, else 0.02].")  # fmt: skip
 def optimize(
     states: Path | None,
     out_dir: Path,
@@ -88,8 +90,8 @@ def optimize(
     quiet: bool,
     warm_start: Path | None,
     warm_start_seeds: int,
-    warm_start_spread: float,
-    warm_start_velocity: float,
+    warm_start_spread: float | None,
+    warm_start_velocity: float | None,
 ) -> None:
     """Optimize the 25 MPL controls for every state in STATES (Parquet or CSV).
 
@@ -109,7 +111,13 @@ def optimize(
         overrides["pso"]["particles"] = particles
     if epochs is not None:
         overrides["pso"]["epochs"] = epochs
-    if warm_start is not None and warm_start_velocity > 0:
+    if warm_start is not None:
+        from mplcli.ann.warmstart import source_defaults
+
+        spread0, velocity0 = source_defaults(warm_start)
+        warm_start_spread = spread0 if warm_start_spread is None else warm_start_spread
+        warm_start_velocity = velocity0 if warm_start_velocity is None else warm_start_velocity
+    if warm_start is not None and warm_start_velocity and warm_start_velocity > 0:
         overrides["pso"]["max_velocity_fraction"] = warm_start_velocity
     config = load_config(config_path, overrides)
     if states is None:
@@ -130,7 +138,7 @@ def optimize(
         from mplcli.ann.warmstart import WarmStartOptions
         from mplcli.ann.warmstart import warm_start_seeds as ann_seeds
 
-        options = WarmStartOptions(warm_start_seeds, warm_start_spread, None)
+        options = WarmStartOptions(warm_start_seeds, float(warm_start_spread or 0.0), None)
         seeds, seeds_label = ann_seeds(warm_start, table, config, options, seed)
     result = run_campaign(spec, table, label, progress=not quiet, seed_positions=seeds,
                           seeds_label=seeds_label)  # fmt: skip

@@ -107,7 +107,8 @@ def save_evaluation_plots(
     """``miss_table.png`` and trajectory figures of the best, median and worst states."""
     written = []
     path = out / "miss_table.png"
-    miss_figure(results, f"{kind} ANNTraG on {len(results)} states").savefig(path, dpi=110)
+    label = "first-order generator" if kind == "first-order" else f"{kind} ANNTraG"
+    miss_figure(results, f"{label} on {len(results)} states").savefig(path, dpi=110)
     written.append(path)
     if count <= 0 or len(results) == 0:
         return written
@@ -121,7 +122,7 @@ def save_evaluation_plots(
         flown = trajectories[trajectories["state"] == state]
         ref = references[references["state"] == state]
         title = (
-            f"{kind} ANNTraG, state {state} ({name}): miss {row['miss_distance_m']:.1f} m, "
+            f"{label}, state {state} ({name}): miss {row['miss_distance_m']:.1f} m, "
             f"touchdown {row['touchdown_speed_mps']:.2f} m/s; "
             f"reference: {row.get('reference', '-')}"
         )
