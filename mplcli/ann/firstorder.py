@@ -33,9 +33,6 @@ from __future__ import annotations
 
 import hashlib
 import json
-import os
-import shutil
-import tempfile
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -46,7 +43,7 @@ import pandas as pd
 from numpy.typing import NDArray
 
 from mplcli.ann.flight import clip_controls, fly_mpl
-from mplcli.ann.model import Reference
+from mplcli.ann.model import Reference, read_model_json, write_model_dir
 from mplcli.ann.runs import SPHERICAL
 from mplcli.campaign.controls import DIMS, control_space
 from mplcli.errors import MplcliError
@@ -336,14 +333,8 @@ def is_first_order(path: str | Path) -> bool:
 def save(model: FirstOrderModel, path: str | Path, extra_files: dict[str, bytes] | None = None
          ) -> Path:  # fmt: skip
     """Write the model directory atomically (replacing an older first-order model there)."""
-    out = Path(path)
-    parent = out.parent if str(out.parent) else Path(".")
-    if not parent.is_dir():
-        raise MplcliError(f"-o {out}: directory {parent} does not exist")
-    if out.exists() and not is_first_order(out):
-        raise MplcliError(f"-o {out}: exists and is not a first-order model; not replacing it")
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=parent))
-    try:
+
+    def fill(tmp: Path) -> None:
         with (tmp / "sensitivity.npz").open("wb") as fh:
             np.savez(fh, **model.sens.arrays())  # type: ignore[arg-type]
         with (tmp / "reference.npz").open("wb") as fh:
@@ -352,34 +343,15 @@ def save(model: FirstOrderModel, path: str | Path, extra_files: dict[str, bytes]
                 "target": model.target, "velocity_weight": model.velocity_weight,
                 "identity": model.identity(), **model.meta}  # fmt: skip
         (tmp / "first_order.json").write_text(json.dumps(meta, indent=2) + "\n")
-        for name, data in (extra_files or {}).items():
-            (tmp / name).write_bytes(data)
-        os.chmod(tmp, 0o755)
-        if out.exists():
-            old = Path(tempfile.mkdtemp(prefix=f".{out.name}.old.", dir=parent))
-            os.replace(out, old / "model")
-            os.replace(tmp, out)
-            shutil.rmtree(old, ignore_errors=True)
-        else:
-            os.replace(tmp, out)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
-    return out
+
+    return write_model_dir(path, "first_order.json", fill, extra_files)
 
 
 def load(path: str | Path) -> FirstOrderModel:
     """Read a directory written by :func:`save`."""
     root = Path(path)
     meta_path = root / "first_order.json"
-    try:
-        meta = json.loads(meta_path.read_text())
-    except (OSError, json.JSONDecodeError) as exc:
-        raise MplcliError(f"{meta_path}: unreadable ({exc})") from None
-    if not isinstance(meta, dict) or meta.get("format") != FORMAT:
-        raise MplcliError(f"{meta_path}: not an mplcli first-order model")
-    if meta.get("version") != FORMAT_VERSION:
-        raise MplcliError(f"{meta_path}: format version {meta.get('version')} unsupported")
+    meta = read_model_json(meta_path, FORMAT, FORMAT_VERSION, "first-order model")
     arrays: dict[str, dict[str, np.ndarray]] = {}
     for name, fields in (("sensitivity", Sensitivities.__dataclass_fields__),
                          ("reference", Reference.__dataclass_fields__)):  # fmt: skip

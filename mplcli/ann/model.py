@@ -20,6 +20,7 @@ import json
 import os
 import shutil
 import tempfile
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -112,32 +113,25 @@ def _json_path(path: Path) -> Path:
     return path / "model.json" if path.suffix != ".json" else path
 
 
-def save_model(model: AnnModel, path: str | Path, extra_files: dict[str, bytes] | None = None
-               ) -> Path:  # fmt: skip
-    """Write ``model`` to the directory ``path`` (replacing an older model there)."""
+def write_model_dir(
+    path: str | Path,
+    marker: str,
+    fill: Callable[[Path], None],
+    extra_files: dict[str, bytes] | None = None,
+) -> Path:
+    """Write a model directory atomically: ``fill`` writes into a fresh directory beside
+    ``path``, which is then renamed into place (replacing an older model, recognized by its
+    ``marker`` file; anything else at ``path`` is refused)."""
     out = Path(path)
     parent = out.parent if str(out.parent) else Path(".")
     if not parent.is_dir():
         raise MplcliError(f"-o {out}: directory {parent} does not exist")
-    if out.exists() and not (out / "model.json").is_file():
-        raise MplcliError(f"-o {out}: exists and is not an ANN model directory; not replacing it")
+    if out.exists() and not (out / marker).is_file():
+        raise MplcliError(f"-o {out}: exists and is not a model directory (no {marker}); "
+                          "not replacing it")  # fmt: skip
     tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=parent))
     try:
-        save_network(model.network, tmp / "network")
-        with (tmp / "reference.npz").open("wb") as fh:
-            np.savez(fh, **model.reference.arrays())  # type: ignore[arg-type]
-        meta = {
-            "format": FORMAT,
-            "version": FORMAT_VERSION,
-            "kind": model.kind,
-            "inputs": list(model.inputs),
-            "outputs": list(model.outputs),
-            "target": model.target,
-            "desired_terminal": list(model.desired_terminal),
-            "identity": model.identity(),
-            **model.meta,
-        }
-        (tmp / "model.json").write_text(json.dumps(meta, indent=2) + "\n")
+        fill(tmp)
         for name, data in (extra_files or {}).items():
             (tmp / name).write_bytes(data)
         os.chmod(tmp, 0o755)
@@ -154,6 +148,43 @@ def save_model(model: AnnModel, path: str | Path, extra_files: dict[str, bytes] 
     return out
 
 
+def save_model(model: AnnModel, path: str | Path, extra_files: dict[str, bytes] | None = None
+               ) -> Path:  # fmt: skip
+    """Write ``model`` to the directory ``path`` (replacing an older model there)."""
+
+    def fill(tmp: Path) -> None:
+        save_network(model.network, tmp / "network")
+        with (tmp / "reference.npz").open("wb") as fh:
+            np.savez(fh, **model.reference.arrays())  # type: ignore[arg-type]
+        meta = {
+            "format": FORMAT,
+            "version": FORMAT_VERSION,
+            "kind": model.kind,
+            "inputs": list(model.inputs),
+            "outputs": list(model.outputs),
+            "target": model.target,
+            "desired_terminal": list(model.desired_terminal),
+            "identity": model.identity(),
+            **model.meta,
+        }
+        (tmp / "model.json").write_text(json.dumps(meta, indent=2) + "\n")
+
+    return write_model_dir(path, "model.json", fill, extra_files)
+
+
+def read_model_json(path: Path, fmt: str, version: int, what: str) -> dict[str, Any]:
+    """A model directory's JSON description, checked for its format and version."""
+    try:
+        meta = json.loads(path.read_text())
+    except (OSError, json.JSONDecodeError) as exc:
+        raise MplcliError(f"{path}: unreadable ({exc})") from None
+    if not isinstance(meta, dict) or meta.get("format") != fmt:
+        raise MplcliError(f"{path}: not an mplcli {what} (format {fmt!r} expected)")
+    if meta.get("version") != version:
+        raise MplcliError(f"{path}: model format version {meta.get('version')} unsupported")
+    return meta
+
+
 def load_model(path: str | Path) -> AnnModel:
     """Read a model directory written by :func:`save_model` (or its ``model.json``)."""
     p = Path(path)
@@ -164,14 +195,7 @@ def load_model(path: str | Path) -> AnnModel:
     if not json_path.is_file():
         hint = " (it looks like a campaign directory)" if (p / "manifest.json").is_file() else ""
         raise MplcliError(f"{p}: not an ANN model directory, no model.json{hint}")
-    try:
-        meta = json.loads(json_path.read_text())
-    except (OSError, json.JSONDecodeError) as exc:
-        raise MplcliError(f"{json_path}: unreadable ({exc})") from None
-    if not isinstance(meta, dict) or meta.get("format") != FORMAT:
-        raise MplcliError(f"{json_path}: not an mplcli ANN model (format {FORMAT!r} expected)")
-    if meta.get("version") != FORMAT_VERSION:
-        raise MplcliError(f"{json_path}: model format version {meta.get('version')} unsupported")
+    meta = read_model_json(json_path, FORMAT, FORMAT_VERSION, "ANN model")
     network = load_network(root / "network.json")
     ref_path = root / "reference.npz"
     if not ref_path.is_file():
