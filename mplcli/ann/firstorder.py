@@ -18,14 +18,17 @@ For a new state ``q`` and each known state ``i`` (controls ``c_i``, landing ``L_
 ``c_i`` from ``q`` lands near ``L_i + (p_q - p_i) + G_i (s_q - s_i)`` (``p`` the position,
 ``s`` the other four components). The controls ``c_i + dc`` with the least-norm ``dc``
 (controls in units of their search range) for which ``J_i dc`` cancels that offset, and keeps
-the touchdown velocity, aim at the target; the known state needing the smallest ``dc`` is
-chosen (the linearization is best for small steps). Touchdown velocity rows weigh
-``velocity_weight`` m per m/s, as the campaign's cost weighs 1 m/s like 10 m.
+the touchdown velocity, aim at the target. The known state chosen minimizes
+``|dc| + state_weight * |s_q - s_i|`` (the state difference in units of the known states'
+standard deviations): the linearization is best for small steps, in the controls and in the
+state. Touchdown velocity rows weigh ``velocity_weight`` m per m/s (as the campaign's cost
+weighs 1 m/s like 10 m; with 25 controls for 5 rows the correction solves them exactly, so
+the weight matters only where a Jacobian is rank deficient, and in densification's score).
 
 **Densification** (:func:`densify`) makes more known states offline: for new handoff states
-it applies the correction, then chord (fixed-Jacobian Newton) iterations with real flights,
-keeps the states that land within ``miss_m`` and ``speed_mps``, and measures their own
-Jacobians, so that a later query finds a closer neighbour. No flight is made when the model
+it applies the correction, then quasi-Newton iterations with real flights, keeps the states
+that land within ``miss_m`` and ``speed_mps``, and measures their own Jacobians, so that a
+later query finds a closer neighbour. No flight is made when the model
 is asked for controls: the model is evaluated open loop, like the networks.
 """
 
@@ -173,11 +176,19 @@ def _weights(velocity_weight: float) -> Array:
     return np.array([1.0, 1.0, velocity_weight, velocity_weight, velocity_weight])
 
 
+#: Default weight of the state difference in choosing the known state to correct from.
+#: Chosen on 300 validation states (bundled states that are neither training nor among the
+#: 200 held-out ones) with the 11,475-state model: within 100 m 77.3 % at 0, 83.0 % at
+#: 0.003, 88.7 % at 0.01, 87.7 % at 0.02, 86.3 % at 0.03, 80.3 % at 0.05.
+STATE_WEIGHT = 0.01
+
+
 def correct(
     sens: Sensitivities,
     spherical: Array,
     target: Mapping[str, float],
     velocity_weight: float = 10.0,
+    state_weight: float = STATE_WEIGHT,
 ) -> tuple[Array, NDArray[np.intp], Array]:
     """Controls for each new state (rows of ``spherical``), no flight made.
 
@@ -194,17 +205,18 @@ def correct(
     pinv = np.linalg.pinv(sens.jacobian * w[None, :, None])  # (n, 25, 5)
     known_pos = position_m(sens.spherical, target)
     query_pos = position_m(spherical, target)
+    scale = sens.spherical[:, list(OTHER)].std(axis=0) if len(sens) > 1 else np.ones(len(OTHER))
+    scale = np.where(scale > 0, scale, 1.0)
     out = np.empty((len(spherical), DIMS))
     donor = np.empty(len(spherical), dtype=np.intp)
     size = np.empty(len(spherical))
     for q in range(len(spherical)):
-        moved = np.einsum("nij,nj->ni", sens.state_jacobian,
-                          spherical[q, list(OTHER)] - sens.spherical[:, list(OTHER)])  # fmt: skip
-        offset = moved
+        ds = spherical[q, list(OTHER)] - sens.spherical[:, list(OTHER)]
+        offset = np.einsum("nij,nj->ni", sens.state_jacobian, ds)
         offset[:, :2] += sens.landing[:, :2] + (query_pos[q] - known_pos)
         dc = -np.einsum("nij,nj->ni", pinv, offset * w)
         norms = np.linalg.norm(dc, axis=1)
-        i = int(np.argmin(norms))
+        i = int(np.argmin(norms + state_weight * np.linalg.norm(ds / scale, axis=1)))
         donor[q], size[q] = i, norms[i]
         out[q] = sens.controls[i] + dc[i] * span
     return clip_controls(out), donor, size
@@ -243,7 +255,8 @@ def densify(
     lower, upper = control_space().arrays()
     span = upper - lower
     w = _weights(velocity_weight)
-    c, donor, _ = correct(sens, spherical, target, velocity_weight)
+    # the starting point as the documented builds chose it: the smallest control step alone
+    c, donor, _ = correct(sens, spherical, target, velocity_weight, state_weight=0.0)
     want_v = sens.landing[donor, 2:]
     here = measure(spherical, c, target)
     flights = n * (1 + 2 * DIMS + 2 * len(OTHER))
@@ -310,19 +323,20 @@ class FirstOrderModel:
     velocity_weight: float = 10.0
     meta: dict[str, Any] = field(default_factory=dict)
     kind: str = "first-order"
+    state_weight: float = STATE_WEIGHT
 
     def identity(self) -> str:
         """sha256 of the known states, their controls and sensitivities."""
         h = hashlib.sha256(self.kind.encode())
         for a in self.sens.arrays().values():
             h.update(np.ascontiguousarray(a, dtype=np.float64).tobytes())
-        h.update(repr(self.velocity_weight).encode())
+        h.update(repr((self.velocity_weight, self.state_weight)).encode())
         return h.hexdigest()
 
     def controls(self, states: pd.DataFrame) -> tuple[Array, NDArray[np.intp], Array]:
         """Controls, donor rows and correction sizes for a states table."""
         return correct(self.sens, states[list(SPHERICAL)].to_numpy(float), self.target,
-                       self.velocity_weight)  # fmt: skip
+                       self.velocity_weight, self.state_weight)  # fmt: skip
 
 
 def is_first_order(path: str | Path) -> bool:
@@ -341,6 +355,7 @@ def save(model: FirstOrderModel, path: str | Path, extra_files: dict[str, bytes]
             np.savez(fh, **model.reference.arrays())  # type: ignore[arg-type]
         meta = {"format": FORMAT, "version": FORMAT_VERSION, "kind": model.kind,
                 "target": model.target, "velocity_weight": model.velocity_weight,
+                "state_weight": model.state_weight,
                 "identity": model.identity(), **model.meta}  # fmt: skip
         (tmp / "first_order.json").write_text(json.dumps(meta, indent=2) + "\n")
 
@@ -363,11 +378,13 @@ def load(path: str | Path) -> FirstOrderModel:
     try:
         sens = Sensitivities(**arrays["sensitivity"])
         reference = Reference(**arrays["reference"])
-        core = {"format", "version", "kind", "target", "velocity_weight", "identity"}
+        core = {"format", "version", "kind", "target", "velocity_weight", "state_weight",
+                "identity"}  # fmt: skip
         model = FirstOrderModel(
             sens=sens, reference=reference,
             target={k: float(v) for k, v in meta["target"].items()},
             velocity_weight=float(meta["velocity_weight"]),
+            state_weight=float(meta.get("state_weight", 0.0)),
             meta={k: v for k, v in meta.items() if k not in core},
         )  # fmt: skip
     except (KeyError, TypeError, ValueError) as exc:

@@ -30,6 +30,7 @@ class FirstOrderOptions:
 
     step: float = 0.002
     velocity_weight: float = 10.0
+    state_weight: float = fo.STATE_WEIGHT
     densify: int = 0
     densify_states: str | None = None
     densify_rounds: int = 2
@@ -42,6 +43,8 @@ class FirstOrderOptions:
     def __post_init__(self) -> None:
         if not 0 < self.step < 0.1:
             raise MplcliError(f"--fd-step must be in (0, 0.1) of each range, got {self.step}")
+        if self.state_weight < 0:
+            raise MplcliError(f"--state-weight must be >= 0, got {self.state_weight}")
         if self.velocity_weight < 0:
             raise MplcliError(f"--velocity-weight must be >= 0, got {self.velocity_weight}")
         if self.densify < 0 or self.densify_rounds < 1 or self.densify_iterations < 0:
@@ -166,7 +169,8 @@ def build(
                         "success_m": success_m, "success_mps": success_mps},
         },
     }  # fmt: skip
-    model = fo.FirstOrderModel(sens, reference, target, opts.velocity_weight, meta)
+    model = fo.FirstOrderModel(sens, reference, target, opts.velocity_weight, meta,
+                               state_weight=opts.state_weight)  # fmt: skip
     path = fo.save(model, output)
     if opts.densify:
         shutil.rmtree(_work_path(Path(output)), ignore_errors=True)

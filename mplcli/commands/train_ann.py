@@ -155,6 +155,14 @@ def _hidden(ctx: click.Context, param: click.Parameter, value: str) -> tuple[int
     help="first-order: metres of miss one m/s of touchdown-velocity change weighs.",
 )
 @click.option(
+    "--state-weight",
+    type=float,
+    default=0.01,
+    show_default=True,
+    help="first-order: weight of the state difference (in standard deviations) against the "
+    "control step (fraction of range) in choosing the known state to correct from.",
+)
+@click.option(
     "--densify",
     type=int,
     default=0,
@@ -196,7 +204,8 @@ def train_ann(runs: tuple[Path, ...], kind: str, output: Path, hidden: tuple[int
               momentum: float, val_fraction: float, max_fail: int, hidden_activation: str,
               output_activation: str, augment: int, control_scale: float, state_scale: float,
               config_flags: bool, sample_s: float, success_m: float, success_mps: float,
-              similarity_width: float, fd_step: float, velocity_weight: float, densify: int,
+              similarity_width: float, fd_step: float, velocity_weight: float,
+              state_weight: float, densify: int,
               densify_states: Path | None, densify_rounds: int, densify_iterations: int,
               workers: int, no_progress: bool) -> None:  # fmt: skip
     """Train a neural reference-trajectory generator on the campaign directories RUN...
@@ -209,7 +218,8 @@ def train_ann(runs: tuple[Path, ...], kind: str, output: Path, hidden: tuple[int
         from mplcli.ann.firstorder_build import FirstOrderOptions, build
 
         opts = FirstOrderOptions(
-            step=fd_step, velocity_weight=velocity_weight, densify=densify,
+            step=fd_step, velocity_weight=velocity_weight, state_weight=state_weight,
+            densify=densify,
             densify_states=None if densify_states is None else str(densify_states),
             densify_rounds=densify_rounds, densify_iterations=densify_iterations, seed=seed,
             workers=workers,
