@@ -253,3 +253,26 @@ def test_reach_resumes_refuses_other_options_and_feeds_the_report(
     among = summary["reachable"]
     assert among["states"] + among["out_of_reach"] == 2
     assert all("verdict" in w["reach"] for w in summary["worst"])
+
+
+def test_restarted_swarms_fly_at_the_restart_velocity_limit() -> None:
+    from mplcli.campaign.problem import run_swarm
+
+    config = load_config(overrides={"pso": {
+        "particles": 4, "epochs": 10, "restart_stall_epochs": 2,
+        "max_velocity_fraction": 0.001, "restart_velocity_fraction": 0.5}})  # fmt: skip
+    calls: list[np.ndarray] = []
+
+    def flat(x: np.ndarray) -> np.ndarray:
+        calls.append(np.array(x, copy=True))
+        return np.ones(x.shape[0])
+
+    run_swarm(flat, config, np.random.default_rng(0))  # type: ignore[arg-type]
+    lower, upper = config.space.arrays()
+    # swarms of 4, 4, 4 and 2 calls (initial positions + one per epoch), as above
+    steps = [np.abs(np.diff(np.stack(calls[a:b]), axis=0)) / (upper - lower)
+             for a, b in ((0, 4), (4, 8), (8, 12))]  # fmt: skip
+    assert steps[0].max() <= 0.001 + 1e-12  # the first (warm) swarm crawls
+    assert min(s.max() for s in steps[1:]) > 0.05  # restarts fly at the cold limit
+    with pytest.raises(MplcliError, match="restart_velocity_fraction"):
+        load_config(overrides={"pso": {"restart_velocity_fraction": 2.0}})

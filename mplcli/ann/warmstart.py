@@ -66,10 +66,12 @@ class WarmStartOptions:
             raise MplcliError(f"warm start: velocity fraction must be in (0, 1], got {v}")
 
     def swarm_config(self, config: CampaignConfig) -> CampaignConfig:
-        """``config`` with the seeded swarm's velocity limit."""
+        """``config`` with the seeded swarm's velocity limit (restarts keep the cold one)."""
         if self.velocity_fraction is None:
             return config
-        swarm = replace(config.swarm, max_velocity_fraction=self.velocity_fraction)
+        cold = config.swarm.restart_velocity_fraction or config.swarm.max_velocity_fraction
+        swarm = replace(config.swarm, max_velocity_fraction=self.velocity_fraction,
+                        restart_velocity_fraction=cold)  # fmt: skip
         return replace(config, swarm=swarm)
 
     def fitted(self, config: CampaignConfig) -> WarmStartOptions:

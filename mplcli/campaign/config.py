@@ -45,6 +45,10 @@ class SwarmSettings:
     restart_stall_epochs: int | None = None
     restart_improvement: float = 0.05
     restart_keep_best: bool = True
+    #: velocity limit of restarted swarms (fraction of each range); None: as the first swarm.
+    #: A warm start sets it to the cold limit: its slow swarm is for polishing the seeded
+    #: centre, while a restart is a fresh, cold swarm.
+    restart_velocity_fraction: float | None = None
     goal: float | None = 0.0
     track: bool = False
 
@@ -53,6 +57,9 @@ class SwarmSettings:
             raise MplcliError("[pso] inertia_end_fraction must be in (0, 1]")
         if not 0 < self.max_velocity_fraction <= 1:
             raise MplcliError("[pso] max_velocity_fraction must be in (0, 1]")
+        r = self.restart_velocity_fraction
+        if r is not None and not 0 < r <= 1:
+            raise MplcliError("[pso] restart_velocity_fraction must be in (0, 1]")
         if self.restart_stall_epochs is not None and self.restart_stall_epochs < 0:
             raise MplcliError("[pso] restart_stall_epochs must be >= 0 (0: no restarts)")
         if not 0 <= self.restart_improvement < 1:
@@ -104,8 +111,11 @@ class CampaignConfig:
         """A JSON-able dict that :func:`config_from_dict` reads back."""
         cost = asdict(self.cost)
         weights = cost.pop("weights")
+        pso = asdict(self.swarm)
+        if pso["restart_velocity_fraction"] is None:  # absent before it existed: same digest
+            del pso["restart_velocity_fraction"]
         return {
-            "pso": asdict(self.swarm),
+            "pso": pso,
             "target": dict(self.target),
             "cost": {**cost, "weights": dict(weights)},
             "bounds": {k: list(v) for k, v in self.bounds.items()},

@@ -157,7 +157,8 @@ def run_swarm(
     A swarm has stalled when its best cost fell by less than ``restart_improvement``
     (relative) over the last ``restart_stall_epochs`` epochs. A restart draws a fresh swarm
     from the same generator, with the best position so far as its first particle (unless
-    ``restart_keep_best`` is off: an independent swarm), and runs for the epochs left.
+    ``restart_keep_best`` is off: an independent swarm), and runs for the epochs left, at
+    ``restart_velocity_fraction`` when that is set.
     The run ends at the goal or when ``epochs`` epochs are used.
     """
     swarm = config.swarm
@@ -179,6 +180,10 @@ def run_swarm(
             return k > window and history[-1] > keep * history[k - 1 - window]
 
         opts = replace(base, max_epochs=left, stall_epochs=None)
+        if best is not None and swarm.restart_velocity_fraction is not None:
+            lower, upper = config.space.arrays()
+            opts = replace(opts, max_velocity=tuple(swarm.restart_velocity_fraction
+                                                    * (upper - lower)))  # fmt: skip
         seeds = seed_positions if best is None else best[None, :]
         if best is not None and not swarm.restart_keep_best:
             seeds = None

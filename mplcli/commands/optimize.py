@@ -117,9 +117,11 @@ def optimize(
         spread0, velocity0 = source_defaults(warm_start)
         warm_start_spread = spread0 if warm_start_spread is None else warm_start_spread
         warm_start_velocity = velocity0 if warm_start_velocity is None else warm_start_velocity
-    if warm_start is not None and warm_start_velocity and warm_start_velocity > 0:
-        overrides["pso"]["max_velocity_fraction"] = warm_start_velocity
     config = load_config(config_path, overrides)
+    if warm_start is not None and warm_start_velocity and warm_start_velocity > 0:
+        from mplcli.ann.warmstart import WarmStartOptions
+
+        config = WarmStartOptions(velocity_fraction=warm_start_velocity).swarm_config(config)
     if states is None:
         table, label = default_states()
     else:
