@@ -144,6 +144,10 @@ def test_train_evaluate_and_warm_start_end_to_end(campaign: Path, tmp_path: Path
     manifest = json.loads((warm / "manifest.json").read_text())
     assert manifest["config"]["pso"]["max_velocity_fraction"] == 0.005
     assert "spread 0.003" in manifest["warm_start"]
+    code, text = _invoke("bench", "warm-start", str(model_dir), "--n", "1", "--epochs", "2",
+                         "--restarts", "--no-progress")  # fmt: skip
+    assert code == 0, text
+    assert "spread 0.003, velocity 0.005; restarts on" in text and "reached 10 m" in text
 
 
 def test_bad_first_order_inputs(campaign: Path, tmp_path: Path) -> None:

@@ -276,3 +276,20 @@ def test_restarted_swarms_fly_at_the_restart_velocity_limit() -> None:
     assert min(s.max() for s in steps[1:]) > 0.05  # restarts fly at the cold limit
     with pytest.raises(MplcliError, match="restart_velocity_fraction"):
         load_config(overrides={"pso": {"restart_velocity_fraction": 2.0}})
+
+
+def test_a_stop_callback_ends_the_run_across_restarts() -> None:
+    from mplcli.campaign.problem import run_swarm
+
+    config = load_config(overrides={"pso": {"particles": 4, "epochs": 10,
+                                            "restart_stall_epochs": 2}})  # fmt: skip
+    seen: list[int] = []
+
+    def stop(progress: object) -> bool:
+        seen.append(1)
+        return len(seen) == 5
+
+    run = run_swarm(lambda x: np.ones(x.shape[0]), config, np.random.default_rng(0),  # type: ignore[arg-type]
+                    stop=stop)  # fmt: skip
+    # the first swarm stalls after 3 epochs; the restarted one is stopped after its 2nd
+    assert (run.epochs, run.restarts, run.stop_reason) == (5, 1, "callback")

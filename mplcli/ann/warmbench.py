@@ -44,17 +44,16 @@ def evaluations_to(history: list[tuple[float, float, float, int]], goal_m: float
 
 def run_arm(state: Mapping[str, float], config: CampaignConfig, seed: np.random.SeedSequence,
             seeds: Array | None, goal_m: float) -> ArmResult:  # fmt: skip
-    """One state's swarm (``config``'s options, no restarts), stopped at ``goal_m``."""
-    from mplcli.campaign.problem import SwarmCost, state_program
-    from mplcli.pso import optimize
+    """One state's swarm (``config``'s options, restarts if it has them), stopped at
+    ``goal_m``."""
+    from mplcli.campaign.problem import SwarmCost, run_swarm, state_program
 
     cost = SwarmCost(state_program(state, config), config)
 
     def reached(progress: object) -> bool:
         return bool(cost.history) and cost.history[-1][1] <= goal_m
 
-    optimize(cost, config.pso_options(), rng=np.random.default_rng(seed), seed_positions=seeds,
-             callback=reached)  # fmt: skip
+    run_swarm(cost, config, np.random.default_rng(seed), seeds, stop=reached)
     return ArmResult(evaluations_to(cost.history, goal_m), cost.evaluations,
                      float(cost.history[-1][1]), float(cost.history[0][1]))  # fmt: skip
 

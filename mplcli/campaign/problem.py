@@ -15,7 +15,7 @@ depend on which worker ran it or in what order.
 from __future__ import annotations
 
 import time
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -149,10 +149,13 @@ def run_swarm(
     config: CampaignConfig,
     rng: np.random.Generator,
     seed_positions: Array | None = None,
+    stop: Callable[[EpochProgress], bool] | None = None,
 ) -> SwarmRun:
     """Run the state's PSO; with ``restart_stall_epochs`` (> 0), restart stalled swarms.
 
     ``seed_positions`` (a warm start) replace the first particles of the first swarm.
+    ``stop`` (called after every epoch) ends the whole run when it returns True (stop
+    reason ``"callback"``, as a callback stop of the PSO).
 
     A swarm has stalled when its best cost fell by less than ``restart_improvement``
     (relative) over the last ``restart_stall_epochs`` epochs. A restart draws a fresh swarm
@@ -164,17 +167,21 @@ def run_swarm(
     swarm = config.swarm
     base = config.pso_options()
     if not swarm.restart_stall_epochs:  # None or 0: one run
-        r = optimize(cost, base, rng=rng, seed_positions=seed_positions)
+        r = optimize(cost, base, rng=rng, seed_positions=seed_positions, callback=stop)
         return SwarmRun(r.best_position, r.best_value, r.epochs, r.evaluations, r.stop_reason, 0)
     window, keep = swarm.restart_stall_epochs, 1.0 - swarm.restart_improvement
     left, used, evaluations, restarts = swarm.epochs, 0, 0, 0
     best: Array | None = None
     best_value = float("inf")
     reason = "max_epochs"
+    stopped: list[bool] = []
     while left > 0:
         history: list[float] = []
 
         def stalled(progress: EpochProgress, history: list[float] = history) -> bool:
+            if stop is not None and stop(progress):
+                stopped.append(True)
+                return True
             history.append(progress.best_value)
             k = len(history)
             return k > window and history[-1] > keep * history[k - 1 - window]
@@ -194,7 +201,7 @@ def run_swarm(
         if r.best_value <= best_value:
             best, best_value = r.best_position, r.best_value
         reason = r.stop_reason
-        if reason == "goal":
+        if reason == "goal" or stopped:
             break
         restarts += reason == "callback" and left > 0
     assert best is not None

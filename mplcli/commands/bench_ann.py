@@ -31,6 +31,9 @@ import click
               help="Warm swarm's velocity limit, fraction of each range, 0: config "
                    "[default: 0.005 from a first-order model, else 0.02].")  # fmt: skip
 @click.option("--goal-m", type=float, default=10.0, show_default=True)
+@click.option("--restarts", is_flag=True,
+              help="Restart stalled swarms as a campaign does ([pso] restart_stall_epochs); "
+                   "default: one swarm per arm.")  # fmt: skip
 @click.option("--epochs", type=int, help="PSO epoch budget per run (default: the config's).")
 @click.option("--config", "config_path", type=click.Path(dir_okay=False, path_type=Path),
               help="Campaign TOML merged over the defaults.")  # fmt: skip
@@ -38,7 +41,7 @@ import click
               help="Also write the per-state table (Parquet).")  # fmt: skip
 @click.option("--no-progress", is_flag=True, help="No progress bar.")
 def bench_warm_start(source: Path, n: int, states_path: Path | None, seed: int, count: int,
-                     spread: float | None, velocity: float | None, goal_m: float,
+                     spread: float | None, velocity: float | None, goal_m: float, restarts: bool,
                      epochs: int | None,
                      config_path: Path | None, output: Path | None,
                      no_progress: bool) -> None:  # fmt: skip
@@ -49,7 +52,9 @@ def bench_warm_start(source: Path, n: int, states_path: Path | None, seed: int, 
     from mplcli.campaign.config import load_config
     from mplcli.pipeline.states import write_states
 
-    overrides: dict[str, dict[str, object]] = {"pso": {"restart_stall_epochs": None}}
+    overrides: dict[str, dict[str, object]] = {"pso": {}}
+    if not restarts:
+        overrides["pso"]["restart_stall_epochs"] = None
     if epochs is not None:
         overrides["pso"]["epochs"] = epochs
     config = load_config(config_path, overrides)
@@ -65,7 +70,8 @@ def bench_warm_start(source: Path, n: int, states_path: Path | None, seed: int, 
     s = summarize(table, budget)
     click.echo(f"warm start by {source}, {len(table)} held-out states ({label}), goal "
                f"{goal_m:g} m, budget {budget} evaluations per run; {count} seeds, spread "
-               f"{spread:g}, velocity {velocity:g}")  # fmt: skip
+               f"{spread:g}, velocity {velocity:g}; restarts "
+               f"{'on' if restarts else 'off'}")  # fmt: skip
     click.echo("  state   cold evals   warm evals   cold first miss   warm first miss")
     for rec in table.to_dict("records"):
         cold, warm = (_count(rec[k]) for k in ("cold_evaluations", "warm_evaluations"))
