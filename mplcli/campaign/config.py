@@ -228,3 +228,11 @@ def load_config(
     if overrides:
         data = _merge(data, overrides, "options")
     return config_from_dict(data, label)
+
+
+def command_config(
+    path: str | Path | None, particles: int | None = None, epochs: int | None = None
+) -> CampaignConfig:
+    """:func:`load_config` with a command's ``--particles`` / ``--epochs`` (None: the file's)."""
+    pso = {k: v for k, v in (("particles", particles), ("epochs", epochs)) if v is not None}
+    return load_config(path, {"pso": pso})

@@ -6,6 +6,7 @@ from importlib import resources
 
 import pandas as pd
 
+from mplcli.errors import MplcliError
 from mplcli.pipeline import states as pipeline_states
 
 #: A reduced set the pipeline may bundle beside the full handoff states.
@@ -31,3 +32,12 @@ def default_states() -> tuple[pd.DataFrame, str]:
     full, label = pipeline_states.load_states(None)
     reduced = reduce_hull(full, label)
     return reduced.states, f"{label}, reduced on the fly ({reduced.summary()})"
+
+
+def first_states(table: pd.DataFrame, label: str, limit: int | None) -> tuple[pd.DataFrame, str]:
+    """The first ``limit`` states (``--limit``) and their label; all of them for None."""
+    if limit is None:
+        return table, label
+    if limit < 1:
+        raise MplcliError(f"--limit must be >= 1, got {limit}")
+    return table.iloc[:limit].reset_index(drop=True), f"{label} (first {min(limit, len(table))})"

@@ -40,22 +40,13 @@ def continuation(states: Path, out_dir: Path, donors: tuple[Path, ...], count: i
     mplcli train-ann). Resumable like mplcli optimize; runs in this process."""
     from mplcli.ann.continuation import ContinuationSpec, donor_runs_of, run
     from mplcli.ann.warmstart import WarmStartOptions
-    from mplcli.campaign.config import load_config
-    from mplcli.errors import MplcliError
+    from mplcli.campaign.config import command_config
+    from mplcli.campaign.states import first_states
     from mplcli.pipeline.states import load_states
 
-    overrides: dict[str, dict[str, object]] = {"pso": {}}
-    if particles is not None:
-        overrides["pso"]["particles"] = particles
-    if epochs is not None:
-        overrides["pso"]["epochs"] = epochs
-    config = load_config(config_path, overrides)
+    config = command_config(config_path, particles, epochs)
     table, label = load_states(states)
-    if limit is not None:
-        if limit < 1:
-            raise MplcliError(f"--limit must be >= 1, got {limit}")
-        table = table.iloc[:limit].reset_index(drop=True)
-        label = f"{label} (first {len(table)})"
+    table, label = first_states(table, label, limit)
     spec = ContinuationSpec(out_dir, config, seed, WarmStartOptions(count, spread, velocity),
                             success_m, success_mps, donor_runs_of(donors), force)  # fmt: skip
     result = run(spec, table, label, progress=not quiet)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+from dataclasses import replace
 from pathlib import Path
 
 import click
@@ -100,47 +101,36 @@ def optimize(
     in parallel. Finished states are written at once, so an interrupted run resumes
     where it stopped when run again with the same options.
     """  # fmt: skip
-    from mplcli.campaign.config import load_config
+    from mplcli.campaign.config import command_config
     from mplcli.campaign.runner import RunSpec, run_campaign
-    from mplcli.campaign.states import default_states
-    from mplcli.errors import MplcliError
+    from mplcli.campaign.states import default_states, first_states
     from mplcli.pipeline.states import load_states
 
-    overrides: dict[str, dict[str, object]] = {"pso": {}}
-    if particles is not None:
-        overrides["pso"]["particles"] = particles
-    if epochs is not None:
-        overrides["pso"]["epochs"] = epochs
+    config = command_config(config_path, particles, epochs)
+    warm = None
     if warm_start is not None:
-        from mplcli.ann.warmstart import source_defaults
+        from mplcli.ann.warmstart import WarmStartOptions, source_defaults
 
         spread0, velocity0 = source_defaults(warm_start)
-        warm_start_spread = spread0 if warm_start_spread is None else warm_start_spread
-        warm_start_velocity = velocity0 if warm_start_velocity is None else warm_start_velocity
-    config = load_config(config_path, overrides)
-    if warm_start is not None and warm_start_velocity and warm_start_velocity > 0:
-        from mplcli.ann.warmstart import WarmStartOptions
-
-        config = WarmStartOptions(velocity_fraction=warm_start_velocity).swarm_config(config)
+        spread = spread0 if warm_start_spread is None else warm_start_spread
+        velocity = velocity0 if warm_start_velocity is None else warm_start_velocity
+        warm = WarmStartOptions(warm_start_seeds, spread, velocity if velocity > 0 else None)
+        config = warm.swarm_config(config)
     if states is None:
         table, label = default_states()
     else:
         table, label = load_states(states)
-    if limit is not None:
-        if limit < 1:
-            raise MplcliError(f"--limit must be >= 1, got {limit}")
-        table = table.iloc[:limit].reset_index(drop=True)
-        label = f"{label} (first {len(table)})"
+    table, label = first_states(table, label, limit)
     if scheduler:
         executor = "dask"
     n_workers = workers if workers is not None else min(os.cpu_count() or 1, len(table))
     spec = RunSpec(out_dir, config, seed, n_workers, executor, scheduler, force)
     seeds, seeds_label = None, None
-    if warm_start is not None:
-        from mplcli.ann.warmstart import WarmStartOptions
+    if warm_start is not None and warm is not None:
         from mplcli.ann.warmstart import warm_start_seeds as ann_seeds
 
-        options = WarmStartOptions(warm_start_seeds, float(warm_start_spread or 0.0), None)
+        # the velocity limit is already in config; the seeds need only count and spread
+        options = replace(warm, velocity_fraction=None)
         seeds, seeds_label = ann_seeds(warm_start, table, config, options, seed)
     result = run_campaign(spec, table, label, progress=not quiet, seed_positions=seeds,
                           seeds_label=seeds_label)  # fmt: skip
