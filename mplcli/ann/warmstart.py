@@ -94,12 +94,17 @@ DEFAULT_SPREAD = {"first-order": 0.003, "other": 0.01}
 DEFAULT_VELOCITY = {"first-order": 0.005, "other": 0.02}
 
 
-def source_defaults(source: str | Path) -> tuple[float, float]:
-    """The ball spread and velocity limit a warm start from ``source`` uses by default."""
+def options_for(source: str | Path, count: int, spread: float | None,
+                velocity: float | None) -> WarmStartOptions:  # fmt: skip
+    """Warm-start options from a command's ``--seeds`` / spread / velocity: None takes the
+    default for ``source``'s kind (:data:`DEFAULT_SPREAD`, :data:`DEFAULT_VELOCITY`), a
+    velocity of 0 keeps the campaign configuration's."""
     from mplcli.ann.firstorder import is_first_order
 
     key = "first-order" if is_first_order(source) else "other"
-    return DEFAULT_SPREAD[key], DEFAULT_VELOCITY[key]
+    spread = DEFAULT_SPREAD[key] if spread is None else spread
+    velocity = DEFAULT_VELOCITY[key] if velocity is None else velocity
+    return WarmStartOptions(count, spread, velocity if velocity > 0 else None)
 
 
 def state_generator(seed: int, state_id: int) -> np.random.Generator:

@@ -48,7 +48,7 @@ def bench_warm_start(source: Path, n: int, states_path: Path | None, seed: int, 
     """Evaluations the campaign's PSO needs to reach --goal-m, cold vs warm-started by SOURCE
     (a discrete or interpolated model, or a campaign directory: nearest successful state)."""
     from mplcli.ann.warmbench import held_out_states, measure, summarize
-    from mplcli.ann.warmstart import WarmStartOptions
+    from mplcli.ann.warmstart import options_for
     from mplcli.campaign.config import load_config
     from mplcli.pipeline.states import write_states
 
@@ -58,19 +58,14 @@ def bench_warm_start(source: Path, n: int, states_path: Path | None, seed: int, 
     if epochs is not None:
         overrides["pso"]["epochs"] = epochs
     config = load_config(config_path, overrides)
-    from mplcli.ann.warmstart import source_defaults
-
-    spread0, velocity0 = source_defaults(source)
-    spread = spread0 if spread is None else spread
-    velocity = velocity0 if velocity is None else velocity
-    options = WarmStartOptions(count, spread, velocity if velocity > 0 else None)
+    options = options_for(source, count, spread, velocity)
     states, label = held_out_states(source, states_path, n, seed)
     table = measure(source, states, config, options, goal_m, seed, progress=not no_progress)
     budget = config.swarm.particles * (config.swarm.epochs + 1)
     s = summarize(table, budget)
     click.echo(f"warm start by {source}, {len(table)} held-out states ({label}), goal "
                f"{goal_m:g} m, budget {budget} evaluations per run; {count} seeds, spread "
-               f"{spread:g}, velocity {velocity:g}; restarts "
+               f"{options.spread:g}, velocity {options.velocity_fraction or 0:g}; restarts "
                f"{'on' if restarts else 'off'}")  # fmt: skip
     click.echo("  state   cold evals   warm evals   cold first miss   warm first miss")
     for rec in table.to_dict("records"):

@@ -109,12 +109,9 @@ def optimize(
     config = command_config(config_path, particles, epochs)
     warm = None
     if warm_start is not None:
-        from mplcli.ann.warmstart import WarmStartOptions, source_defaults
+        from mplcli.ann.warmstart import options_for
 
-        spread0, velocity0 = source_defaults(warm_start)
-        spread = spread0 if warm_start_spread is None else warm_start_spread
-        velocity = velocity0 if warm_start_velocity is None else warm_start_velocity
-        warm = WarmStartOptions(warm_start_seeds, spread, velocity if velocity > 0 else None)
+        warm = options_for(warm_start, warm_start_seeds, warm_start_spread, warm_start_velocity)
         config = warm.swarm_config(config)
     if states is None:
         table, label = default_states()
