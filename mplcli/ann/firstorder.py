@@ -46,7 +46,7 @@ import pandas as pd
 from numpy.typing import NDArray
 
 from mplcli.ann.flight import clip_controls, fly_mpl
-from mplcli.ann.model import Reference, read_model_json, write_model_dir
+from mplcli.ann.model import AnnModel, Reference, load_model, read_model_json, write_model_dir
 from mplcli.ann.runs import SPHERICAL
 from mplcli.campaign.controls import DIMS, control_space
 from mplcli.errors import MplcliError
@@ -394,10 +394,6 @@ def load(path: str | Path) -> FirstOrderModel:
     return model
 
 
-def load_generator(path: str | Path) -> Any:
+def load_generator(path: str | Path) -> AnnModel | FirstOrderModel:
     """A first-order model or an ANNTraG network model, whichever ``path`` holds."""
-    if is_first_order(path):
-        return load(path)
-    from mplcli.ann.model import load_model
-
-    return load_model(path)
+    return load(path) if is_first_order(path) else load_model(path)
