@@ -87,6 +87,27 @@ def test_densify_solves_a_moved_state_with_newton(known: fo.Sensitivities) -> No
     assert np.hypot(*_fly(query, res.known.controls)[0, :2]) <= 10.0
 
 
+def test_densify_screen_leaves_alone_what_the_model_already_serves(
+    known: fo.Sensitivities,
+) -> None:
+    # one state the model's controls land on the target exactly, one they miss by ~900 m
+    served = _moved(known.spherical, -known.landing[0, 0], -known.landing[0, 1])
+    missed = _moved(served, 700.0, -500.0)
+    missed[:, 3] += 3.0
+    query = np.vstack([served, missed])
+    res = fo.densify(known, query, DEFAULT_TARGET, iterations=3, miss_m=10.0, speed_mps=1e9,
+                     screen_m=50.0)  # fmt: skip
+    assert res.screened.tolist() == [True, False]
+    assert res.miss_m[0] < 5.0  # the screen flight's own miss
+    # only the missed state is solved (and measured): 2 screen flights + 59 + <= 3 + 59
+    assert res.accepted.tolist() == [1] and len(res.known) == 1
+    assert res.flights <= 2 + 59 + 3 + 59
+    assert np.hypot(*_fly(missed, res.known.controls)[0, :2]) <= 10.0
+    # without a screen both are solved
+    plain = fo.densify(known, query, DEFAULT_TARGET, iterations=3, miss_m=10.0, speed_mps=1e9)
+    assert plain.accepted.tolist() == [0, 1] and not plain.screened.any()
+
+
 @pytest.fixture(scope="module")
 def campaign(tmp_path_factory: pytest.TempPathFactory) -> Path:
     states, _ = load_states(None)
@@ -148,6 +169,57 @@ def test_train_evaluate_and_warm_start_end_to_end(campaign: Path, tmp_path: Path
                          "--restarts", "--no-progress")  # fmt: skip
     assert code == 0, text
     assert "spread 0.003, velocity 0.005; restarts on" in text and "reached 10 m" in text
+
+
+def test_base_model_continues_densifying(campaign: Path, tmp_path: Path) -> None:
+    loose = ("--success-m", "1e9", "--success-mps", "1e9", "--densify-rounds", "1",
+             "--densify-iterations", "1", "--no-progress")  # fmt: skip
+    first = tmp_path / "first"
+    code, text = _invoke("train-ann", str(campaign), "--kind", "first-order", "-o", str(first),
+                         "--densify", "2", *loose)  # fmt: skip
+    assert code == 0, text
+    base = fo.load(first)
+    more = tmp_path / "more"
+    code, text = _invoke("train-ann", str(campaign), "--kind", "first-order", "-o", str(more),
+                         "--densify", "3", "--base", str(first), "--densify-screen", "1e-6",
+                         "--densify-speed", "1e9", *loose)  # fmt: skip
+    assert code == 0, text
+    model = fo.load(more)
+    n_base = len(base.sens)
+    added = len(model.sens) - n_base
+    assert f"{n_base} from {first}" in text and added > 0
+    # the base's known states come first, unchanged; the reference has a row per known state
+    for k, a in base.sens.arrays().items():
+        np.testing.assert_array_equal(model.sens.arrays()[k][:n_base], a)
+    assert len(model.reference) == len(model.sens)
+    np.testing.assert_array_equal(model.reference.controls, model.sens.controls)
+    # every state the base saw is still excluded from evaluation, and 3 new ones besides,
+    # none of them a state the base had seen
+    seen, before = model.reference.run_spherical, base.reference.run_spherical
+    assert seen is not None and before is not None and len(seen) == len(before) + 3
+    np.testing.assert_array_equal(seen[: len(before)], before)
+    assert not np.isin(seen[len(before) :, 0], before[:, 0]).any()
+    info = json.loads((more / "first_order.json").read_text())["training"]
+    assert info["base"]["identity"] == base.identity() and info["screened"] == 0
+    assert info["flights"] > base.meta["training"]["flights"]
+    # refused: a base of other runs, a base that is no first-order model, --base alone
+    other = tmp_path / "other_run"
+    import shutil
+
+    shutil.copytree(campaign, other)
+    res = pd.read_parquet(other / "results.parquet")
+    res.loc[0, "miss_distance_m"] += 1.0
+    res.to_parquet(other / "results.parquet")
+    with pytest.raises(MplcliError, match="built from other runs"):
+        _invoke("train-ann", str(other), "--kind", "first-order", "-o", str(tmp_path / "x"),
+                "--densify", "1", "--base", str(first), *loose)  # fmt: skip
+    with pytest.raises(MplcliError, match="not a first-order model"):
+        _invoke("train-ann", str(campaign), "--kind", "first-order", "-o", str(tmp_path / "x"),
+                "--densify", "1", "--base", str(campaign), *loose)  # fmt: skip
+    with pytest.raises(MplcliError, match="only act with --densify"):
+        _invoke("train-ann", str(campaign), "--kind", "first-order", "-o", str(tmp_path / "x"),
+                "--base", str(first), "--no-progress")  # fmt: skip
+    assert not (tmp_path / "x").exists()
 
 
 def test_bad_first_order_inputs(campaign: Path, tmp_path: Path) -> None:

@@ -231,6 +231,9 @@ class DensifyResult:
     miss_m: Array  #: per new state, the last measured horizontal miss
     speed_mps: Array  #: per new state, the last measured touchdown speed
     flights: int
+    #: per new state, whether the model's own controls already landed within the screen
+    #: (so it was left alone); all False without a screen
+    screened: NDArray[np.bool_] = field(default_factory=lambda: np.zeros(0, dtype=bool))
 
 
 def densify(
@@ -242,6 +245,8 @@ def densify(
     speed_mps: float = 2.0,
     velocity_weight: float = 10.0,
     trust: float = 0.03,
+    screen_m: float | None = None,
+    state_weight: float = 0.0,
 ) -> DensifyResult:
     """Solve new states offline (see the module docstring): the correction from the nearest
     known state; the Jacobian measured there (central differences, 59 flights); then up to
@@ -249,14 +254,59 @@ def densify(
     least-norm steps of at most ``trust`` of the controls' ranges, the trust halved after a
     step that did not improve ``miss + velocity_weight * |v - v_donor|``). A state that lands
     within ``miss_m`` (horizontal) slower than ``speed_mps`` is accepted, with sensitivities
-    measured again at its solution."""
+    measured again at its solution.
+
+    The correction starts from the known state :func:`correct` picks with ``state_weight``
+    (0, the smallest control step alone, is how the documented builds without a screen
+    chose it). With ``screen_m`` (active learning), each new state first flies those
+    controls once: a state they land within ``screen_m`` of the target is one the model
+    already serves, and is left alone (``screened``); only the others are solved, so the
+    known states grow where the model misses."""
     spherical = np.asarray(spherical, dtype=float)
+    c, donor, _ = correct(sens, spherical, target, velocity_weight, state_weight)
+    screened = np.zeros(len(spherical), dtype=bool)
+    screen_miss = np.full(len(spherical), np.nan)
+    screen_speed = np.full(len(spherical), np.nan)
+    screen_flights = 0
+    if screen_m is not None:
+        first = fly_mpl(_frame(spherical), c, target, record=False)
+        screen_flights = len(spherical)
+        feat = features(first.final, target)
+        screen_miss = np.hypot(feat[:, 0], feat[:, 1])
+        screen_speed = np.linalg.norm(feat[:, 2:], axis=1)
+        screened = screen_miss <= screen_m
+    rest = np.flatnonzero(~screened)
+    if rest.size == 0:
+        empty = sens.subset(np.zeros(0, dtype=np.intp))
+        return DensifyResult(empty, np.zeros(0, dtype=np.intp), screen_miss, screen_speed,
+                             screen_flights, screened)  # fmt: skip
+    res = _solve(sens, spherical[rest], c[rest], donor[rest], target, iterations, miss_m,
+                 speed_mps, velocity_weight, trust)  # fmt: skip
+    miss, speed = screen_miss.copy(), screen_speed.copy()
+    miss[rest], speed[rest] = res.miss_m, res.speed_mps
+    return DensifyResult(res.known, rest[res.accepted], miss, speed,
+                         res.flights + screen_flights, screened)  # fmt: skip
+
+
+def _solve(
+    sens: Sensitivities,
+    spherical: Array,
+    c: Array,
+    donor: NDArray[np.intp],
+    target: Mapping[str, float],
+    iterations: int,
+    miss_m: float,
+    speed_mps: float,
+    velocity_weight: float,
+    trust: float,
+) -> DensifyResult:
+    """:func:`densify`'s quasi-Newton solve of ``spherical`` from the controls ``c``
+    corrected from the known states ``donor``."""
     n = len(spherical)
     lower, upper = control_space().arrays()
     span = upper - lower
     w = _weights(velocity_weight)
-    # the starting point as the documented builds chose it: the smallest control step alone
-    c, donor, _ = correct(sens, spherical, target, velocity_weight, state_weight=0.0)
+    c = c.copy()
     want_v = sens.landing[donor, 2:]
     here = measure(spherical, c, target)
     flights = n * (1 + 2 * DIMS + 2 * len(OTHER))
@@ -310,7 +360,8 @@ def densify(
     keep = solved(known.landing) if accepted.size else np.zeros(0, dtype=bool)
     miss = np.hypot(f[:, 0], f[:, 1])
     speed = np.linalg.norm(f[:, 2:], axis=1)
-    return DensifyResult(known.subset(np.flatnonzero(keep)), accepted[keep], miss, speed, flights)
+    return DensifyResult(known.subset(np.flatnonzero(keep)), accepted[keep], miss, speed, flights,
+                         np.zeros(n, dtype=bool))  # fmt: skip
 
 
 @dataclass(frozen=True, eq=False)

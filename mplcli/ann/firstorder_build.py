@@ -18,6 +18,7 @@ import pandas as pd
 from mplcli.ann import datasets as ds
 from mplcli.ann import firstorder as fo
 from mplcli.ann.flight import fly_mpl
+from mplcli.ann.model import Reference
 from mplcli.ann.runs import SPHERICAL, TrainingSet, load_runs, match_states
 from mplcli.campaign.runner import map_unordered
 from mplcli.errors import MplcliError
@@ -39,6 +40,10 @@ class FirstOrderOptions:
     seed: int = 0
     workers: int = 1
     chunk: int = 50
+    #: a first-order model to continue from: its known states start the densification
+    base: str | None = None
+    #: active learning: densify only the new states the model's controls miss by more
+    densify_screen_m: float | None = None
 
     def __post_init__(self) -> None:
         if not 0 < self.step < 0.1:
@@ -52,10 +57,23 @@ class FirstOrderOptions:
                               "--densify-iterations >= 0")  # fmt: skip
         if self.workers < 1 or self.chunk < 1:
             raise MplcliError(f"--workers must be >= 1, got {self.workers}")
+        if self.densify_screen_m is not None and not self.densify_screen_m > 0:
+            raise MplcliError(f"--densify-screen must be > 0 m, got {self.densify_screen_m:g}")
+        if (self.base is not None or self.densify_screen_m is not None) and not self.densify:
+            raise MplcliError("--base and --densify-screen only act with --densify N")
 
     def identity(self) -> dict[str, Any]:
-        """What a resumed densification must share with the interrupted one."""
-        return {k: v for k, v in asdict(self).items() if k not in ("workers",)}
+        """What a resumed densification must share with the interrupted one (options added
+        later appear only when set, so an older interrupted build still resumes)."""
+        later = ("base", "densify_screen_m")
+        return {k: v for k, v in asdict(self).items()
+                if k != "workers" and not (k in later and v is None)}  # fmt: skip
+
+    def start_weight(self) -> float:
+        """The state weight of densification's starting correction: the model's own with a
+        screen (the screen flies the controls the model would give), else 0 (as the
+        documented builds without one)."""
+        return self.state_weight if self.densify_screen_m is not None else 0.0
 
 
 @dataclass(frozen=True, eq=False)
@@ -69,14 +87,17 @@ class FirstOrderResult:
     densified: int
     candidates: int
     flights: int
+    n_start: int  #: known states before densifying (the runs' optimized ones, or the base's)
 
 
-def _candidates(ts: TrainingSet, opts: FirstOrderOptions) -> pd.DataFrame:
+def _candidates(ts: TrainingSet, opts: FirstOrderOptions, seen_before: np.ndarray
+                ) -> pd.DataFrame:  # fmt: skip
     table, label = load_states(opts.densify_states)
-    seen = match_states(table, ts.initial)
+    seen = match_states(table, ts.initial) | match_states(table, ds.state_table(seen_before))
     pool = np.flatnonzero(~seen)
     if pool.size == 0:
-        raise MplcliError(f"--densify: every state of {label} is already in the runs")
+        raise MplcliError(f"--densify: every state of {label} is already in the runs"
+                          + (" or the base model" if opts.base else ""))  # fmt: skip
     rng = np.random.default_rng(np.random.SeedSequence(opts.seed, spawn_key=(7,)))
     take = rng.choice(pool, size=min(opts.densify, pool.size), replace=False)
     out = table.iloc[np.sort(take)].copy()
@@ -119,21 +140,33 @@ def build(
                           f"and {success_mps:g} m/s")  # fmt: skip
     good = ts.subset(good_rows)
     target = dict(ts.target)
-    say(f"measuring the sensitivities of {len(good)} optimized states "
-        f"({1 + 2 * 25 + 2 * len(fo.OTHER)} flights each)")  # fmt: skip
-    sens = fo.measure(good.initial[list(SPHERICAL)].to_numpy(float), good.controls, target,
-                      opts.step)  # fmt: skip
-    flights = len(good) * (1 + 2 * 25 + 2 * len(fo.OTHER))
-    source_index = good.initial["source_index"].to_numpy(np.int64)
-    trajectories: list[pd.DataFrame] = list(good.trajectories)
-    miss = good.miss_distance_m.copy()
-    seen_spherical = [ts.initial[list(SPHERICAL)].to_numpy(float)]
-    densified = candidates = 0
+    base = _base(opts, ts, target)
+    if base is None:
+        say(f"measuring the sensitivities of {len(good)} optimized states "
+            f"({1 + 2 * 25 + 2 * len(fo.OTHER)} flights each)")  # fmt: skip
+        sens = fo.measure(good.initial[list(SPHERICAL)].to_numpy(float), good.controls, target,
+                          opts.step)  # fmt: skip
+        flights = len(good) * (1 + 2 * 25 + 2 * len(fo.OTHER))
+        source_index = good.initial["source_index"].to_numpy(np.int64)
+        trajectories: list[pd.DataFrame] = list(good.trajectories)
+        miss = good.miss_distance_m.copy()
+        seen_spherical = [ts.initial[list(SPHERICAL)].to_numpy(float)]
+    else:
+        say(f"continuing from {opts.base}: {len(base.sens)} known states")
+        sens = base.sens
+        flights = int(base.meta["training"]["flights"])
+        source_index = np.zeros(0, dtype=np.int64)
+        trajectories = []
+        miss = np.zeros(0)
+        assert base.reference.run_spherical is not None
+        seen_spherical = [base.reference.run_spherical]
+    n_start = len(sens)
+    densified = candidates = screened = 0
     if opts.densify:
-        cand = _candidates(ts, opts)
+        cand = _candidates(ts, opts, np.vstack(seen_spherical))
         candidates = len(cand)
         seen_spherical.append(cand[list(SPHERICAL)].to_numpy(float))
-        work = _work_dir(Path(output), opts, ts)
+        work = _work_dir(Path(output), opts, ts, None if base is None else base.identity())
         for r, rows in enumerate(np.array_split(np.arange(len(cand)), opts.densify_rounds)):
             part = cand.iloc[rows].reset_index(drop=True)
             res, n_flights = _densify_round(sens, part, target, opts, success_m, work / f"r{r}",
@@ -149,12 +182,24 @@ def build(
                 )
                 sens = fo.Sensitivities.concat([sens, res.known])
             densified += len(res.known)
-            say(f"densify round {r + 1}/{opts.densify_rounds}: {len(res.known)} of {len(part)} "
-                f"new states solved (<= {success_m:g} m, <= {opts.densify_speed_mps:g} m/s); "
-                f"{len(sens)} known")  # fmt: skip
-    known = _known_set(ts, sens, source_index, tuple(trajectories), miss)
-    # a 5 s grid: the references only serve plots here, and thousands of states are known
-    reference = ds.build_reference(known, known.trajectories, step_s=5.0)
+            n_screened = int(res.screened.sum())
+            screened += n_screened
+            left = (f"{n_screened} already within {opts.densify_screen_m:g} m, "
+                    if opts.densify_screen_m is not None else "")  # fmt: skip
+            say(f"densify round {r + 1}/{opts.densify_rounds}: {left}{len(res.known)} of "
+                f"{len(part) - n_screened} new states solved (<= {success_m:g} m, "
+                f"<= {opts.densify_speed_mps:g} m/s); {len(sens)} known")  # fmt: skip
+    new = np.arange(n_start, len(sens))
+    if base is None:
+        known = _known_set(ts, sens, source_index, tuple(trajectories), miss)
+        # a 5 s grid: the references only serve plots here, and thousands of states are known
+        reference = ds.build_reference(known, known.trajectories, step_s=5.0)
+    else:
+        added = _known_set(ts, sens.subset(new), source_index, tuple(trajectories), miss)
+        reference = base.reference
+        if len(added):
+            fresh = ds.build_reference(added, added.trajectories, step_s=5.0)
+            reference = concat_references(base.reference, fresh)
     reference = replace(reference, run_spherical=np.vstack(seen_spherical))
     meta: dict[str, Any] = {
         "training": {
@@ -169,23 +214,80 @@ def build(
                         "success_m": success_m, "success_mps": success_mps},
         },
     }  # fmt: skip
+    if opts.densify_screen_m is not None:
+        meta["training"]["options"]["densify_screen_m"] = opts.densify_screen_m
+        meta["training"]["screened"] = screened
+    if base is not None:
+        meta["training"]["base"] = {
+            "model": opts.base,
+            "identity": base.identity(),
+            "known_states": n_start,
+            "training": base.meta["training"],
+        }
     model = fo.FirstOrderModel(sens, reference, target, opts.velocity_weight, meta,
                                state_weight=opts.state_weight)  # fmt: skip
     path = fo.save(model, output)
     if opts.densify:
         shutil.rmtree(_work_path(Path(output)), ignore_errors=True)
-    return FirstOrderResult(model, path, len(ts), len(sens), densified, candidates, flights)
+    return FirstOrderResult(
+        model, path, len(ts), len(sens), densified, candidates, flights, n_start
+    )
+
+
+def _base(opts: FirstOrderOptions, ts: TrainingSet, target: dict[str, float]
+          ) -> fo.FirstOrderModel | None:  # fmt: skip
+    """The ``--base`` model, checked to be a first-order model of the same runs."""
+    if opts.base is None:
+        return None
+    if not fo.is_first_order(opts.base):
+        raise MplcliError(f"--base {opts.base}: not a first-order model directory "
+                          "(no first_order.json)")  # fmt: skip
+    base = fo.load(opts.base)
+    runs = base.meta.get("training", {}).get("runs")
+    if runs != json.loads(json.dumps(list(ts.sources))):
+        raise MplcliError(f"--base {opts.base} was built from other runs (or other versions of "
+                          "them) than the RUNs given; give the runs it was built from")  # fmt: skip
+    if any(abs(base.target[k] - float(v)) > 1e-9 for k, v in target.items()):
+        raise MplcliError(f"--base {opts.base} aims at another target than the runs")
+    return base
+
+
+def concat_references(a: Reference, b: Reference) -> Reference:
+    """The known states of ``a`` then ``b``, their trajectories on the longer time grid
+    (both grids start at 0 with the same step; the shorter is padded with NaN)."""
+    steps = [r.time[1] - r.time[0] for r in (a, b) if r.time.size > 1]
+    if len(steps) == 2 and not np.isclose(*steps):
+        raise MplcliError("references on different time steps cannot be joined")
+    time = a.time if a.time.size >= b.time.size else b.time
+
+    def pad(r: Reference) -> np.ndarray:
+        cube = np.full((len(r), time.size, r.trajectories.shape[2]), np.nan)
+        cube[:, : r.time.size] = r.trajectories
+        return cube
+
+    return Reference(
+        state_vectors=np.vstack([a.state_vectors, b.state_vectors]),
+        spherical=np.vstack([a.spherical, b.spherical]),
+        controls=np.vstack([a.controls, b.controls]),
+        source_index=np.concatenate([a.source_index, b.source_index]),
+        miss_distance_m=np.concatenate([a.miss_distance_m, b.miss_distance_m]),
+        time=time,
+        trajectories=np.concatenate([pad(a), pad(b)]),
+    )
 
 
 def _work_path(output: Path) -> Path:
     return output.with_name(f".{output.name}.densify")
 
 
-def _work_dir(output: Path, opts: FirstOrderOptions, ts: TrainingSet) -> Path:
+def _work_dir(output: Path, opts: FirstOrderOptions, ts: TrainingSet, base: str | None
+              ) -> Path:  # fmt: skip
     """The densification's resumable parts (removed once the model is saved); a leftover
-    from other options or runs is refused."""
+    from other options, runs or base model is refused."""
     work = _work_path(output)
-    identity = {"options": opts.identity(), "runs": list(ts.sources)}
+    identity: dict[str, Any] = {"options": opts.identity(), "runs": list(ts.sources)}
+    if base is not None:
+        identity["base_identity"] = base
     path = work / "identity.json"
     if path.is_file():
         try:
@@ -209,7 +311,8 @@ _Task = tuple[fo.Sensitivities, np.ndarray, dict[str, float], FirstOrderOptions,
 def _densify_chunk(task: _Task) -> tuple[int, fo.DensifyResult]:
     sens, spherical, target, opts, miss_m, index = task
     res = fo.densify(sens, spherical, target, opts.densify_iterations, miss_m,
-                     opts.densify_speed_mps, opts.velocity_weight)  # fmt: skip
+                     opts.densify_speed_mps, opts.velocity_weight,
+                     screen_m=opts.densify_screen_m, state_weight=opts.start_weight())  # fmt: skip
     return index, res
 
 
@@ -222,6 +325,7 @@ def _save_chunk(path: Path, res: fo.DensifyResult) -> None:
                 "miss_m": res.miss_m,
                 "speed_mps": res.speed_mps,
                 "flights": np.array(res.flights),
+                "screened": res.screened,
                 **res.known.arrays(),
             }
             np.savez(fh, **arrays)
@@ -234,8 +338,9 @@ def _save_chunk(path: Path, res: fo.DensifyResult) -> None:
 def _load_chunk(path: Path) -> fo.DensifyResult:
     with np.load(path) as d:
         known = fo.Sensitivities(*(d[k] for k in fo.Sensitivities.__dataclass_fields__))
+        screened = d["screened"] if "screened" in d.files else np.zeros(len(d["miss_m"]), bool)
         return fo.DensifyResult(known, d["accepted"], d["miss_m"], d["speed_mps"],
-                                int(d["flights"]))  # fmt: skip
+                                int(d["flights"]), screened)  # fmt: skip
 
 
 def _densify_round(
@@ -279,5 +384,6 @@ def _densify_round(
     accepted = np.concatenate([r.accepted + b for r, b in zip(ordered, bounds, strict=True)])
     merged = fo.DensifyResult(known, accepted, np.concatenate([r.miss_m for r in ordered]),
                               np.concatenate([r.speed_mps for r in ordered]),
-                              sum(r.flights for r in ordered))  # fmt: skip
+                              sum(r.flights for r in ordered),
+                              np.concatenate([r.screened for r in ordered]))  # fmt: skip
     return merged, merged.flights

@@ -192,11 +192,35 @@ def _hidden(ctx: click.Context, param: click.Parameter, value: str) -> tuple[int
     help="first-order --densify: quasi-Newton iterations (one flight each) per state.",
 )
 @click.option(
+    "--densify-speed",
+    type=float,
+    default=2.0,
+    show_default=True,
+    metavar="M/S",
+    help="first-order --densify: a new state is solved when it lands within --success-m and "
+    "slower than this.",
+)
+@click.option(
     "--workers",
     type=int,
     default=1,
     show_default=True,
     help="first-order --densify: worker processes (results do not depend on it).",
+)
+@click.option(
+    "--base",
+    type=click.Path(path_type=Path),
+    default=None,
+    help="first-order --densify: continue from this first-order model (built from the same "
+    "RUNs): its known states start the densification, and new states exclude all it saw.",
+)
+@click.option(
+    "--densify-screen",
+    type=float,
+    default=None,
+    metavar="METRES",
+    help="first-order --densify: fly the model's controls for each new state first, and "
+    "solve only those landing farther than this from the target (active learning).",
 )
 @click.option("--no-progress", is_flag=True, help="No progress bar.")
 def train_ann(runs: tuple[Path, ...], kind: str, output: Path, hidden: tuple[int, ...],
@@ -207,7 +231,8 @@ def train_ann(runs: tuple[Path, ...], kind: str, output: Path, hidden: tuple[int
               similarity_width: float, fd_step: float, velocity_weight: float,
               state_weight: float, densify: int,
               densify_states: Path | None, densify_rounds: int, densify_iterations: int,
-              workers: int, no_progress: bool) -> None:  # fmt: skip
+              densify_speed: float, workers: int, base: Path | None, densify_screen: float | None,
+              no_progress: bool) -> None:  # fmt: skip
     """Train a neural reference-trajectory generator on the campaign directories RUN...
 
     The training data are the runs' results.parquet and trajectories.parquet (from
@@ -222,14 +247,17 @@ def train_ann(runs: tuple[Path, ...], kind: str, output: Path, hidden: tuple[int
             densify=densify,
             densify_states=None if densify_states is None else str(densify_states),
             densify_rounds=densify_rounds, densify_iterations=densify_iterations, seed=seed,
-            workers=workers,
+            densify_speed_mps=densify_speed, workers=workers,
+            base=None if base is None else str(base),
+            densify_screen_m=densify_screen,
         )  # fmt: skip
         say = None if no_progress else (lambda m: click.echo(m, err=True))
         fo = build(tuple(str(r) for r in runs), str(output), opts, success_m, success_mps, say)
+        start = "optimized in the runs" if base is None else f"from {base}"
         click.echo(
             f"{fo.path}: first-order generator, {fo.n_known} known states "
-            f"({fo.n_known - fo.densified} optimized in the runs, {fo.densified} of "
-            f"{fo.candidates} densified), {fo.flights} flights"
+            f"({fo.n_start} {start}, {fo.densified} of {fo.candidates} densified), "
+            f"{fo.flights} flights"
         )
         return
     from mplcli.ann.train import TrainConfig, run
