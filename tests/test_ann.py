@@ -210,3 +210,27 @@ def test_warm_start_seeds_the_first_particles(campaign: Path, tmp_path: Path) ->
     assert first <= seed_cost
     history = [(1.0, 50.0, 0.0, 24), (1.0, 9.0, 0.0, 48), (1.0, 3.0, 0.0, 72)]
     assert evaluations_to(history, 10.0) == 48 and evaluations_to(history, 1.0) is None
+
+
+def test_cluster_goes_round_several_centres() -> None:
+    from mplcli.ann.warmstart import WarmStartOptions, cluster
+
+    lower, upper = load_config().space.arrays()
+    span = upper - lower
+    rng = np.random.default_rng(3)
+    centres = lower + span * rng.uniform(0.3, 0.7, size=(3, 25))
+    seeds = cluster(centres, 9, 0.001, (lower, upper), np.random.default_rng(7))
+    assert seeds.shape == (9, 25)
+    np.testing.assert_array_equal(seeds[:3], centres)
+    # the other six go round the centres in turn, each well inside its own ball
+    for i in range(3, 9):
+        near = np.abs((seeds[i] - centres) / span).max(axis=1)
+        assert int(np.argmin(near)) == (i - 3) % 3 and near.min() < 0.01
+    # one centre draws as it always did: the centre, then count - 1 normals around it
+    one = cluster(centres[0], 4, 0.01, (lower, upper), np.random.default_rng(7))
+    ball = centres[0] + np.random.default_rng(7).normal(size=(3, 25)) * 0.01 * span
+    np.testing.assert_array_equal(one, np.clip(np.vstack([centres[:1], ball]), lower, upper))
+    # more centres than seeds: only the first ones
+    np.testing.assert_array_equal(cluster(centres, 2, 0.01, (lower, upper), rng), centres[:2])
+    with pytest.raises(MplcliError, match="centres must be in 1..3"):
+        WarmStartOptions(3, 0.01, None, centres=4)

@@ -77,6 +77,25 @@ def test_correction_aims_a_moved_state_at_the_target(known: fo.Sensitivities) ->
     assert fixed < 0.2 * plain
 
 
+def test_candidates_are_the_best_known_states_corrections(known: fo.Sensitivities) -> None:
+    # three known states: the fixture's and two copies moved by 3 and 6 km; a query near
+    # the first ranks them by the size of their correction
+    far = known.subset(np.array([0, 0, 0]))
+    spherical = np.vstack([known.spherical, _moved(known.spherical, 3000.0, 0.0),
+                           _moved(known.spherical, 6000.0, 0.0)])  # fmt: skip
+    three = fo.Sensitivities(spherical, far.controls, far.landing, far.jacobian,
+                             far.state_jacobian)  # fmt: skip
+    query = _moved(known.spherical, 200.0, 100.0)
+    rows, donors, steps = fo.candidates(three, query, DEFAULT_TARGET, 3)
+    assert rows.shape == (1, 3, 25) and donors.tolist() == [[0, 1, 2]]
+    assert steps[0, 0] < steps[0, 1] < steps[0, 2]
+    c, d, st = fo.correct(three, query, DEFAULT_TARGET)
+    np.testing.assert_array_equal(rows[:, 0], c)
+    assert d.tolist() == [0] and st[0] == steps[0, 0]
+    # asking for more than are known gives what is known
+    assert fo.candidates(three, query, DEFAULT_TARGET, 10)[0].shape == (1, 3, 25)
+
+
 def test_densify_solves_a_moved_state_with_newton(known: fo.Sensitivities) -> None:
     query = _moved(known.spherical, -known.landing[0, 0] + 700.0, -known.landing[0, 1] - 500.0)
     query[:, 3] += 3.0
@@ -152,7 +171,7 @@ def test_train_evaluate_and_warm_start_end_to_end(campaign: Path, tmp_path: Path
     from mplcli.ann.warmstart import centres
 
     rows, label = centres(model_dir, probe, load_config())
-    np.testing.assert_array_equal(rows, model.controls(probe)[0])
+    np.testing.assert_array_equal(rows[:, 0], model.controls(probe)[0])
     assert "first-order" in label
     # optimize --warm-start: a first-order source gets its tight ball and slow swarm
     states_file = tmp_path / "one.parquet"
@@ -164,7 +183,10 @@ def test_train_evaluate_and_warm_start_end_to_end(campaign: Path, tmp_path: Path
     assert code == 0, text
     manifest = json.loads((warm / "manifest.json").read_text())
     assert manifest["config"]["pso"]["max_velocity_fraction"] == 0.005
+    # a first-order source seeds round its best known states' corrections (8, or as many
+    # as it knows)
     assert "spread 0.003" in manifest["warm_start"]
+    assert f"{min(8, len(model.sens))} centres" in manifest["warm_start"]
     code, text = _invoke("bench", "warm-start", str(model_dir), "--n", "1", "--epochs", "2",
                          "--restarts", "--no-progress")  # fmt: skip
     assert code == 0, text

@@ -198,7 +198,23 @@ def correct(
     donor : (m,) row of the known state each correction starts from
     step : (m,) size of the correction, in units of the controls' ranges
     """
+    controls, donor, step = candidates(sens, spherical, target, 1, velocity_weight, state_weight)
+    return controls[:, 0], donor[:, 0], step[:, 0]
+
+
+def candidates(
+    sens: Sensitivities,
+    spherical: Array,
+    target: Mapping[str, float],
+    k: int,
+    velocity_weight: float = 10.0,
+    state_weight: float = STATE_WEIGHT,
+) -> tuple[Array, NDArray[np.intp], Array]:
+    """The corrections from the ``k`` best known states of each new state, best first (the
+    first is :func:`correct`'s), no flight made: ``(m, k, 25)`` controls, ``(m, k)`` donor
+    rows and correction sizes."""
     spherical = np.atleast_2d(np.asarray(spherical, dtype=float))
+    k = max(1, min(int(k), len(sens)))
     lower, upper = control_space().arrays()
     span = upper - lower
     w = _weights(velocity_weight)
@@ -207,19 +223,20 @@ def correct(
     query_pos = position_m(spherical, target)
     scale = sens.spherical[:, list(OTHER)].std(axis=0) if len(sens) > 1 else np.ones(len(OTHER))
     scale = np.where(scale > 0, scale, 1.0)
-    out = np.empty((len(spherical), DIMS))
-    donor = np.empty(len(spherical), dtype=np.intp)
-    size = np.empty(len(spherical))
+    out = np.empty((len(spherical), k, DIMS))
+    donor = np.empty((len(spherical), k), dtype=np.intp)
+    size = np.empty((len(spherical), k))
     for q in range(len(spherical)):
         ds = spherical[q, list(OTHER)] - sens.spherical[:, list(OTHER)]
         offset = np.einsum("nij,nj->ni", sens.state_jacobian, ds)
         offset[:, :2] += sens.landing[:, :2] + (query_pos[q] - known_pos)
         dc = -np.einsum("nij,nj->ni", pinv, offset * w)
         norms = np.linalg.norm(dc, axis=1)
-        i = int(np.argmin(norms + state_weight * np.linalg.norm(ds / scale, axis=1)))
-        donor[q], size[q] = i, norms[i]
-        out[q] = sens.controls[i] + dc[i] * span
-    return clip_controls(out), donor, size
+        score = norms + state_weight * np.linalg.norm(ds / scale, axis=1)
+        best = np.argsort(score, kind="stable")[:k] if k > 1 else np.array([np.argmin(score)])
+        donor[q], size[q] = best, norms[best]
+        out[q] = sens.controls[best] + dc[best] * span
+    return clip_controls(out.reshape(-1, DIMS)).reshape(out.shape), donor, size
 
 
 @dataclass(frozen=True)
@@ -388,6 +405,12 @@ class FirstOrderModel:
         """Controls, donor rows and correction sizes for a states table."""
         return correct(self.sens, states[list(SPHERICAL)].to_numpy(float), self.target,
                        self.velocity_weight, self.state_weight)  # fmt: skip
+
+    def candidates(self, states: pd.DataFrame, k: int) -> Array:
+        """``(m, k, 25)``: per state, the corrections from its ``k`` best known states (the
+        first is :meth:`controls`'), for seeding a swarm with several centres."""
+        return candidates(self.sens, states[list(SPHERICAL)].to_numpy(float), self.target, k,
+                          self.velocity_weight, self.state_weight)[0]  # fmt: skip
 
 
 def is_first_order(path: str | Path) -> bool:

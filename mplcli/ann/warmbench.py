@@ -93,8 +93,8 @@ def measure(
 ) -> pd.DataFrame:
     """Per state (row ``i``, PSO stream ``SeedSequence(seed, spawn_key=(i,))``): evaluations
     to ``goal_m`` cold and warm, and each arm's first and best miss."""
-    rows_c, _ = centres(source, states, config)
     options = options.fitted(config)
+    rows_c, _ = centres(source, states, config, options.centres)
     seeds = seed_positions(rows_c, range(len(states)), options, seed, config.space.arrays())
     warm_config = options.swarm_config(config)
     rows = []

@@ -8,7 +8,10 @@ around it:
   controls of the nearest successful state (no network; :class:`Donors`).
 
 :func:`cluster` puts the centre in the first particle and ``count - 1`` more in a Gaussian
-ball around it (``spread`` × each control's range, clipped to the box), drawn from a
+ball around it (``spread`` × each control's range, clipped to the box). A first-order model
+or a campaign can give several centres per state (``centres``: the corrections from the
+best known states, or the nearest successful states): they take the first particles, and
+the balls go round them in turn. The draws come from a
 generator derived from the campaign seed and the state's id only (:func:`state_generator`),
 so a state's seeds do not depend on the other states or on the worker. A seeded swarm also
 flies with a smaller velocity limit (``velocity_fraction`` of each range; it scales the
@@ -44,21 +47,27 @@ class WarmStartOptions:
     Attributes
     ----------
     count
-        Particles seeded per swarm (the centre and ``count - 1`` around it).
+        Particles seeded per swarm (the centres, and the rest in balls around them).
     spread
         Standard deviation of the ball, as a fraction of each control's range.
     velocity_fraction
         The seeded swarm's velocity limit (``[pso] max_velocity_fraction``); None keeps the
         campaign's.
+    centres
+        Centres per state (several only from a first-order model or a campaign).
     """
 
     count: int = 24
     spread: float = 0.01
     velocity_fraction: float | None = 0.02
+    centres: int = 1
 
     def __post_init__(self) -> None:
         if self.count < 1:
             raise MplcliError(f"warm start: seed count must be >= 1, got {self.count}")
+        if not 1 <= self.centres <= self.count:
+            raise MplcliError(f"warm start: centres must be in 1..{self.count} (the seeds), "
+                              f"got {self.centres}")  # fmt: skip
         if not 0.0 <= self.spread <= 1.0:
             raise MplcliError(f"warm start: spread must be in [0, 1], got {self.spread}")
         v = self.velocity_fraction
@@ -76,12 +85,13 @@ class WarmStartOptions:
 
     def fitted(self, config: CampaignConfig) -> WarmStartOptions:
         """These options with at most the campaign's particles seeded."""
-        return replace(self, count=min(self.count, config.swarm.particles))
+        count = min(self.count, config.swarm.particles)
+        return replace(self, count=count, centres=min(self.centres, count))
 
     def to_dict(self) -> dict[str, object]:
         """For manifests."""
         return {"count": self.count, "spread": self.spread,
-                "velocity_fraction": self.velocity_fraction}  # fmt: skip
+                "velocity_fraction": self.velocity_fraction, "centres": self.centres}  # fmt: skip
 
 
 #: Seed ball and velocity limit per kind of source (``mplcli bench warm-start``, 24 held-out
@@ -92,19 +102,25 @@ class WarmStartOptions:
 #: 1.5x at 0.003 / 0.005).
 DEFAULT_SPREAD = {"first-order": 0.003, "other": 0.01}
 DEFAULT_VELOCITY = {"first-order": 0.005, "other": 0.02}
+#: Centres per state: a first-order model's corrections from its 8 best known states
+#: (``mplcli bench warm-start``: the best of 8 flown lands within 10 m of the target for 74.5 %
+#: of 200 held-out states, the first alone for 34 %); one from other sources.
+DEFAULT_CENTRES = {"first-order": 8, "other": 1}
 
 
-def options_for(source: str | Path, count: int, spread: float | None,
-                velocity: float | None) -> WarmStartOptions:  # fmt: skip
-    """Warm-start options from a command's ``--seeds`` / spread / velocity: None takes the
-    default for ``source``'s kind (:data:`DEFAULT_SPREAD`, :data:`DEFAULT_VELOCITY`), a
-    velocity of 0 keeps the campaign configuration's."""
+def options_for(source: str | Path, count: int, spread: float | None, velocity: float | None,
+                centres: int | None = None) -> WarmStartOptions:  # fmt: skip
+    """Warm-start options from a command's ``--seeds`` / spread / velocity / centres: None
+    takes the default for ``source``'s kind (:data:`DEFAULT_SPREAD`, :data:`DEFAULT_VELOCITY`,
+    :data:`DEFAULT_CENTRES`, at most the seeds), a velocity of 0 keeps the campaign
+    configuration's."""
     from mplcli.ann.firstorder import is_first_order
 
     key = "first-order" if is_first_order(source) else "other"
     spread = DEFAULT_SPREAD[key] if spread is None else spread
     velocity = DEFAULT_VELOCITY[key] if velocity is None else velocity
-    return WarmStartOptions(count, spread, velocity if velocity > 0 else None)
+    centres = min(DEFAULT_CENTRES[key], count) if centres is None else centres
+    return WarmStartOptions(count, spread, velocity if velocity > 0 else None, centres)
 
 
 def state_generator(seed: int, state_id: int) -> np.random.Generator:
@@ -114,12 +130,15 @@ def state_generator(seed: int, state_id: int) -> np.random.Generator:
 
 def cluster(centre: Array, count: int, spread: float, bounds: tuple[Array, Array],
             rng: np.random.Generator) -> Array:  # fmt: skip
-    """``(count, 25)`` seeds: the centre, then ``count - 1`` normal draws around it
-    (``spread`` × each range), all clipped into ``bounds``."""
+    """``(count, 25)`` seeds: the centre (or the first ``count`` of ``k`` centres, ``(k, 25)``),
+    then normal draws (``spread`` × each range) around the centres in turn, all clipped into
+    ``bounds``. One centre draws exactly as before centres existed."""
     lower, upper = bounds
-    c = np.clip(np.asarray(centre, dtype=float), lower, upper)
-    ball = c + rng.normal(size=(count - 1, c.size)) * spread * (upper - lower)
-    return np.clip(np.vstack([c[None, :], ball]), lower, upper)
+    c = np.clip(np.atleast_2d(np.asarray(centre, dtype=float)), lower, upper)[:count]
+    k = len(c)
+    around = c[np.arange(count - k) % k]
+    ball = around + rng.normal(size=(count - k, c.shape[1])) * spread * (upper - lower)
+    return np.clip(np.vstack([c, ball]), lower, upper)
 
 
 @dataclass(frozen=True, eq=False)
@@ -140,14 +159,17 @@ class Donors:
     def __len__(self) -> int:
         return int(self.vectors.shape[0])
 
-    def nearest(self, vectors: Array) -> NDArray[np.intp]:
-        """Row of the nearest donor (scaled Euclidean distance) for each row of ``vectors``."""
+    def nearest(self, vectors: Array, k: int | None = None) -> NDArray[np.intp]:
+        """Row of the nearest donor (scaled Euclidean distance) for each row of ``vectors``;
+        with ``k``, ``(m, k)`` rows of the ``k`` nearest (at most the donors), nearest first."""
         if len(self) == 0:
             raise MplcliError("warm start: no successful donor states")
         a = np.asarray(vectors, dtype=float).reshape(-1, len(STATE_VECTOR)) / self.scale
         b = self.vectors / self.scale
         d2 = (a**2).sum(1)[:, None] - 2.0 * a @ b.T + (b**2).sum(1)[None, :]
-        return np.argmin(d2, axis=1).astype(np.intp)
+        if k is None:
+            return np.argmin(d2, axis=1).astype(np.intp)
+        return np.argsort(d2, axis=1, kind="stable")[:, : max(1, k)].astype(np.intp)
 
 
 def campaign_donors(runs: Sequence[str | Path], target: Mapping[str, float], miss_m: float = 10.0,
@@ -206,11 +228,13 @@ def is_campaign(path: str | Path) -> bool:
         return False
 
 
-def centres(source: str | Path, states: pd.DataFrame, config: CampaignConfig) -> tuple[Array, str]:
-    """One centre per state from ``source`` (a model or campaign directory), and a label."""
+def centres(source: str | Path, states: pd.DataFrame, config: CampaignConfig, k: int = 1
+            ) -> tuple[Array, str]:  # fmt: skip
+    """``(m, k, 25)``: ``k`` centres per state from ``source`` (a model or campaign directory),
+    best first, and a label. A network gives one."""
     if is_campaign(source):
         donors = campaign_donors([source], config.target)
-        rows = donors.nearest(states[list(STATE_VECTOR)].to_numpy(float))
+        rows = donors.nearest(states[list(STATE_VECTOR)].to_numpy(float), k)
         return donors.controls[rows], f"{source} (nearest of {len(donors)} successful states)"
     from mplcli.ann import firstorder
 
@@ -218,12 +242,16 @@ def centres(source: str | Path, states: pd.DataFrame, config: CampaignConfig) ->
         fom = firstorder.load(source)
         _check_target(fom.target, config.target, "model was trained for target; it")
         label = f"{source} (first-order generator {fom.identity()[:12]}, {len(fom.sens)} known)"
-        return fom.controls(states)[0], label
+        return fom.candidates(states, k), label
     from mplcli.ann.model import load_model
 
+    if k > 1:
+        raise MplcliError(f"--warm-start {source}: a network gives one centre per state; "
+                          "several need a first-order model or a campaign")  # fmt: skip
     model = load_model(source)
     check_model(model, config.target)
-    return model_centres(model, states), f"{source} ({model.kind} ANNTraG {model.identity()[:12]})"
+    label = f"{source} ({model.kind} ANNTraG {model.identity()[:12]})"
+    return model_centres(model, states)[:, None, :], label
 
 
 def seed_positions(centre_rows: Array, state_ids: Sequence[int], options: WarmStartOptions,
@@ -239,7 +267,8 @@ def warm_start_seeds(source: str | Path, states: pd.DataFrame, config: CampaignC
                      options: WarmStartOptions, seed: int) -> tuple[list[Array], str]:  # fmt: skip
     """What ``mplcli optimize --warm-start SOURCE`` hands the campaign: per-state seeds
     (state ``i`` = row ``i``) inside the campaign's box, and a label for its manifest."""
-    rows, label = centres(source, states, config)
     options = options.fitted(config)
+    rows, label = centres(source, states, config, options.centres)
     seeds = seed_positions(rows, range(len(states)), options, seed, config.space.arrays())
-    return seeds, f"{label}, {options.count} seeds, spread {options.spread:g}"
+    around = f", {rows.shape[1]} centres" if rows.shape[1] > 1 else ""
+    return seeds, f"{label}, {options.count} seeds{around}, spread {options.spread:g}"

@@ -30,6 +30,9 @@ import click
 @click.option("--velocity", type=float, default=None,
               help="Warm swarm's velocity limit, fraction of each range, 0: config "
                    "[default: 0.005 from a first-order model, else 0.02].")  # fmt: skip
+@click.option("--centres", type=int, default=None,
+              help="Centres per swarm (first-order model or campaign) [default: 8 from a "
+                   "first-order model, else 1].")  # fmt: skip
 @click.option("--goal-m", type=float, default=10.0, show_default=True)
 @click.option("--restarts", is_flag=True,
               help="Restart stalled swarms as a campaign does ([pso] restart_stall_epochs); "
@@ -41,7 +44,8 @@ import click
               help="Also write the per-state table (Parquet).")  # fmt: skip
 @click.option("--no-progress", is_flag=True, help="No progress bar.")
 def bench_warm_start(source: Path, n: int, states_path: Path | None, seed: int, count: int,
-                     spread: float | None, velocity: float | None, goal_m: float, restarts: bool,
+                     spread: float | None, velocity: float | None, centres: int | None,
+                     goal_m: float, restarts: bool,
                      epochs: int | None,
                      config_path: Path | None, output: Path | None,
                      no_progress: bool) -> None:  # fmt: skip
@@ -58,13 +62,14 @@ def bench_warm_start(source: Path, n: int, states_path: Path | None, seed: int, 
     if epochs is not None:
         overrides["pso"]["epochs"] = epochs
     config = load_config(config_path, overrides)
-    options = options_for(source, count, spread, velocity)
+    options = options_for(source, count, spread, velocity, centres)
     states, label = held_out_states(source, states_path, n, seed)
     table = measure(source, states, config, options, goal_m, seed, progress=not no_progress)
     budget = config.swarm.particles * (config.swarm.epochs + 1)
     s = summarize(table, budget)
     click.echo(f"warm start by {source}, {len(table)} held-out states ({label}), goal "
-               f"{goal_m:g} m, budget {budget} evaluations per run; {count} seeds, spread "
+               f"{goal_m:g} m, budget {budget} evaluations per run; {count} seeds round "
+               f"{options.centres} centre{'s' if options.centres > 1 else ''}, spread "
                f"{options.spread:g}, velocity {options.velocity_fraction or 0:g}; restarts "
                f"{'on' if restarts else 'off'}")  # fmt: skip
     click.echo("  state   cold evals   warm evals   cold first miss   warm first miss")

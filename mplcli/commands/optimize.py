@@ -76,6 +76,10 @@ import click
 @click.option("--warm-start-velocity", type=float, default=None,
               help="Warm swarms' [pso] max_velocity_fraction, 0: the config's "
                    "[default: 0.005 from a first-order model, else 0.02].")  # fmt: skip
+@click.option("--warm-start-centres", type=int, default=None,
+              help="Centres per swarm, the seeds going round them: a first-order model's "
+                   "corrections from its best known states, or a campaign's nearest states "
+                   "[default: 8 from a first-order model, else 1].")  # fmt: skip
 def optimize(
     states: Path | None,
     out_dir: Path,
@@ -93,6 +97,7 @@ def optimize(
     warm_start_seeds: int,
     warm_start_spread: float | None,
     warm_start_velocity: float | None,
+    warm_start_centres: int | None,
 ) -> None:
     """Optimize the 25 MPL controls for every state in STATES (Parquet or CSV).
 
@@ -111,7 +116,9 @@ def optimize(
     if warm_start is not None:
         from mplcli.ann.warmstart import options_for
 
-        warm = options_for(warm_start, warm_start_seeds, warm_start_spread, warm_start_velocity)
+        warm = options_for(
+            warm_start, warm_start_seeds, warm_start_spread, warm_start_velocity, warm_start_centres
+        )
         config = warm.swarm_config(config)
     if states is None:
         table, label = default_states()
