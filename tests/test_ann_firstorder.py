@@ -122,6 +122,19 @@ def test_densify_screen_leaves_alone_what_the_model_already_serves(
     assert res.accepted.tolist() == [1] and len(res.known) == 1
     assert res.flights <= 2 + 59 + 3 + 59
     assert np.hypot(*_fly(missed, res.known.controls)[0, :2]) <= 10.0
+    # two starts: the missed state's second-best correction is flown too (one more flight),
+    # and it is still solved
+    two = fo.Sensitivities.concat([known, known.subset(np.array([0]))])
+    two = fo.Sensitivities(np.vstack([known.spherical, _moved(known.spherical, 2000.0, 0.0)]),
+                           two.controls, two.landing, two.jacobian, two.state_jacobian)  # fmt: skip
+    once = fo.densify(two, query, DEFAULT_TARGET, iterations=3, miss_m=10.0, speed_mps=1e9,
+                      screen_m=50.0, state_weight=0.01)  # fmt: skip
+    twice = fo.densify(two, query, DEFAULT_TARGET, iterations=3, miss_m=10.0, speed_mps=1e9,
+                       screen_m=50.0, state_weight=0.01, starts=2)  # fmt: skip
+    assert twice.screened.tolist() == once.screened.tolist() == [True, False]
+    assert twice.accepted.tolist() == [1]
+    # 2 screen flights, 1 more start, 59 + <= 3 to solve, 59 to measure the solution
+    assert 2 + 1 + 59 + 59 <= twice.flights <= 2 + 1 + 59 + 3 + 59
     # without a screen both are solved
     plain = fo.densify(known, query, DEFAULT_TARGET, iterations=3, miss_m=10.0, speed_mps=1e9)
     assert plain.accepted.tolist() == [0, 1] and not plain.screened.any()
@@ -238,7 +251,7 @@ def test_base_model_continues_densifying(campaign: Path, tmp_path: Path) -> None
     with pytest.raises(MplcliError, match="not a first-order model"):
         _invoke("train-ann", str(campaign), "--kind", "first-order", "-o", str(tmp_path / "x"),
                 "--densify", "1", "--base", str(campaign), *loose)  # fmt: skip
-    with pytest.raises(MplcliError, match="only act with --densify"):
+    with pytest.raises(MplcliError, match="--base only acts with --densify N or --selector-states"):
         _invoke("train-ann", str(campaign), "--kind", "first-order", "-o", str(tmp_path / "x"),
                 "--base", str(first), "--no-progress")  # fmt: skip
     assert not (tmp_path / "x").exists()
@@ -298,3 +311,70 @@ def replace_opts(opts, **changes):  # type: ignore[no-untyped-def]
     from dataclasses import replace
 
     return replace(opts, **changes)
+
+
+def test_selector_learns_to_rank_candidates() -> None:
+    from mplcli.ann import selector
+
+    rng = np.random.default_rng(0)
+    feats = rng.uniform(-1.0, 1.0, size=(400, 4, 3))
+    # the miss grows with the second feature alone; the first candidate is a random one
+    miss = 10.0 ** (1.5 + 1.5 * feats[..., 1]) - 1.0
+    fit = selector.fit(feats, miss, (8,), 200, np.random.default_rng(1))
+    best = miss.argmin(axis=1)
+    assert np.mean(selector.choose(fit.network, feats) == best) > 0.9
+    assert fit.chosen_within_100_m > fit.first_within_100_m + 0.3
+    assert fit.best_within_100_m >= fit.chosen_within_100_m
+    # a candidate with a non-finite feature is never preferred to a finite one
+    broken = feats.copy()
+    broken[np.arange(400), best, 0] = np.nan
+    assert not (selector.choose(fit.network, broken) == best).any()
+    with pytest.raises(MplcliError, match="do not match"):
+        selector.fit(feats, miss[:, :2], (8,), 5, rng)
+
+
+def test_selector_model_end_to_end(campaign: Path, tmp_path: Path) -> None:
+    from mplcli.ann import selector
+
+    states, _ = load_states(None)
+    pool = tmp_path / "pool.parquet"
+    states.iloc[100:140].reset_index(drop=True).to_parquet(pool)
+    loose = ("--success-m", "1e9", "--success-mps", "1e9", "--densify-rounds", "1",
+             "--densify-iterations", "1", "--densify-speed", "1e9", "--no-progress")  # fmt: skip
+    plain = tmp_path / "plain"
+    code, text = _invoke("train-ann", str(campaign), "--kind", "first-order", "-o", str(plain),
+                         "--densify", "2", *loose)  # fmt: skip
+    assert code == 0, text
+    picked = tmp_path / "picked"
+    code, text = _invoke("train-ann", str(campaign), "--kind", "first-order", "-o", str(picked),
+                         "--base", str(plain), "--selector-states", str(pool), "--selector-n",
+                         "30", "--selector-k", "3", "--selector-hidden", "4",
+                         "--selector-epochs", "20", *loose)  # fmt: skip
+    assert code == 0, text
+    base, model = fo.load(plain), fo.load(picked)
+    assert model.selector is not None and model.selector_k == 3
+    assert model.identity() != base.identity()
+    info = json.loads((picked / "first_order.json").read_text())["training"]["selector"]
+    assert info["states"] == 30 and info["flights"] == 90
+    # the 30 selector states count as seen: never drawn for evaluation
+    seen, before = model.reference.run_spherical, base.reference.run_spherical
+    assert seen is not None and before is not None and len(seen) == len(before) + 30
+    # the model flies the candidate its network ranks first, and loads back identically
+    probe = states.iloc[[150, 151, 152]].reset_index(drop=True)
+    sph = probe[list(SPHERICAL)].to_numpy(float)
+    c, _, _, feats = fo.candidate_features(model.sens, sph, model.target, 3,
+                                           model.velocity_weight, model.state_weight)  # fmt: skip
+    pick = selector.choose(model.selector, feats)
+    np.testing.assert_array_equal(model.controls(probe)[0], c[np.arange(3), pick])
+    np.testing.assert_array_equal(model.candidates(probe, 2)[:, 0], model.controls(probe)[0])
+    again = fo.load(picked)
+    np.testing.assert_array_equal(again.controls(probe)[0], model.controls(probe)[0])
+    out = tmp_path / "eval"
+    code, text = _invoke("evaluate-ann", str(picked), "--n", "3", "--out", str(out),
+                         "--no-progress", "--plots", "0")  # fmt: skip
+    assert code == 0, text
+    assert len(pd.read_parquet(out / "results.parquet")) == 3
+    # a tampered selector is refused
+    (picked / "selector.npz").write_bytes(b"not weights")
+    with pytest.raises(MplcliError):
+        fo.load(picked)

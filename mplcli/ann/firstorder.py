@@ -50,10 +50,13 @@ from mplcli.ann.model import AnnModel, Reference, load_model, read_model_json, w
 from mplcli.ann.runs import SPHERICAL
 from mplcli.campaign.controls import DIMS, control_space
 from mplcli.errors import MplcliError
+from mplcli.nn import Network, load_network, save_network
 
 Array = NDArray[np.float64]
 
 FORMAT = "mplcli-first-order"
+#: The selector network's files in the model directory (``selector.json``, ``selector.npz``).
+SELECTOR_FILE = "selector"
 FORMAT_VERSION = 1
 #: A local metric scale (m per radian) for latitude and longitude differences. The model
 #: only ever subtracts positions near one target, so any fixed scale near Mars' radius
@@ -213,12 +216,59 @@ def candidates(
     """The corrections from the ``k`` best known states of each new state, best first (the
     first is :func:`correct`'s), no flight made: ``(m, k, 25)`` controls, ``(m, k)`` donor
     rows and correction sizes."""
+    controls, donor, size, _ = _rank(sens, spherical, target, k, velocity_weight, state_weight,
+                                     False)  # fmt: skip
+    return controls, donor, size
+
+
+#: What the candidate selector (:mod:`mplcli.ann.selector`) sees of each of a state's ``k``
+#: candidates, none of it from a flight: its rank by the correction score; the correction's
+#: size and largest component (fractions of the ranges); the state difference (its norm and
+#: the four components, in the known states' standard deviations) and the horizontal
+#: distance (km) to the known state; how much of the correction the control box clipped
+#: (norm, and how many controls); the known state's touchdown speed and miss; log10 of its
+#: Jacobian's condition number; the mean distance of the candidate's controls to its three
+#: closest fellow candidates; log10(1 + the median miss the other candidates' linear
+#: models predict for it); its score over the best score.
+SELECTOR_FEATURES = (
+    "rank", "step", "step_max", "state_distance", "d_gdalt", "d_velr", "d_azvelr",
+    "d_gammar", "position_distance_km", "clipped", "n_clipped", "donor_speed_mps",
+    "donor_miss_m", "log_condition", "agreement", "log_cross_miss", "score_ratio",
+)  # fmt: skip
+
+
+def candidate_features(
+    sens: Sensitivities,
+    spherical: Array,
+    target: Mapping[str, float],
+    k: int,
+    velocity_weight: float = 10.0,
+    state_weight: float = STATE_WEIGHT,
+) -> tuple[Array, NDArray[np.intp], Array, Array]:
+    """:func:`candidates` and, per candidate, its :data:`SELECTOR_FEATURES`
+    ``(m, k, len(SELECTOR_FEATURES))``."""
+    controls, donor, size, feats = _rank(sens, spherical, target, k, velocity_weight,
+                                         state_weight, True)  # fmt: skip
+    assert feats is not None
+    return controls, donor, size, feats
+
+
+def _rank(
+    sens: Sensitivities,
+    spherical: Array,
+    target: Mapping[str, float],
+    k: int,
+    velocity_weight: float,
+    state_weight: float,
+    with_features: bool,
+) -> tuple[Array, NDArray[np.intp], Array, Array | None]:
     spherical = np.atleast_2d(np.asarray(spherical, dtype=float))
     k = max(1, min(int(k), len(sens)))
     lower, upper = control_space().arrays()
     span = upper - lower
     w = _weights(velocity_weight)
-    pinv = np.linalg.pinv(sens.jacobian * w[None, :, None])  # (n, 25, 5)
+    weighted = sens.jacobian * w[None, :, None]
+    pinv = np.linalg.pinv(weighted)  # (n, 25, 5)
     known_pos = position_m(sens.spherical, target)
     query_pos = position_m(spherical, target)
     scale = sens.spherical[:, list(OTHER)].std(axis=0) if len(sens) > 1 else np.ones(len(OTHER))
@@ -226,17 +276,47 @@ def candidates(
     out = np.empty((len(spherical), k, DIMS))
     donor = np.empty((len(spherical), k), dtype=np.intp)
     size = np.empty((len(spherical), k))
+    feats = np.empty((len(spherical), k, len(SELECTOR_FEATURES))) if with_features else None
+    if with_features:
+        log_cond = np.log10(np.linalg.cond(weighted))
+        donor_speed = np.linalg.norm(sens.landing[:, 2:], axis=1)
+        donor_miss = np.hypot(sens.landing[:, 0], sens.landing[:, 1])
     for q in range(len(spherical)):
         ds = spherical[q, list(OTHER)] - sens.spherical[:, list(OTHER)]
         offset = np.einsum("nij,nj->ni", sens.state_jacobian, ds)
         offset[:, :2] += sens.landing[:, :2] + (query_pos[q] - known_pos)
         dc = -np.einsum("nij,nj->ni", pinv, offset * w)
         norms = np.linalg.norm(dc, axis=1)
-        score = norms + state_weight * np.linalg.norm(ds / scale, axis=1)
+        dsn = np.linalg.norm(ds / scale, axis=1)
+        score = norms + state_weight * dsn
         best = np.argsort(score, kind="stable")[:k] if k > 1 else np.array([np.argmin(score)])
         donor[q], size[q] = best, norms[best]
         out[q] = sens.controls[best] + dc[best] * span
-    return clip_controls(out.reshape(-1, DIMS)).reshape(out.shape), donor, size
+        if feats is None:
+            continue
+        raw = out[q]
+        clipped = clip_controls(raw)
+        # the candidates' landings as each other's linear models predict them
+        du = (clipped[:, None, :] - sens.controls[best][None, :, :]) / span
+        pred = offset[best][None, :, :] + np.einsum("bij,abj->abi", sens.jacobian[best], du)
+        cross = np.hypot(pred[..., 0], pred[..., 1])
+        if k > 1:
+            others = cross[~np.eye(k, dtype=bool)].reshape(k, k - 1)
+            cross_miss = np.median(others, axis=1)
+            gaps = np.linalg.norm((clipped[:, None, :] - clipped[None, :, :]) / span, axis=2)
+            agreement = np.sort(gaps, axis=1)[:, 1 : min(4, k)].mean(axis=1)
+        else:
+            cross_miss = np.diag(cross).copy()
+            agreement = np.zeros(1)
+        feats[q] = np.column_stack([
+            np.arange(k), norms[best], np.abs(dc[best]).max(axis=1), dsn[best],
+            ds[best] / scale, np.hypot(*(query_pos[q] - known_pos[best]).T) / 1000.0,
+            np.linalg.norm((raw - clipped) / span, axis=1), (np.abs(raw - clipped) > 0).sum(1),
+            donor_speed[best], donor_miss[best], log_cond[best], agreement,
+            np.log10(1.0 + cross_miss), score[best] / max(score[best[0]], 1e-300),
+        ])  # fmt: skip
+    controls = clip_controls(out.reshape(-1, DIMS)).reshape(out.shape)
+    return controls, donor, size, feats
 
 
 @dataclass(frozen=True)
@@ -264,6 +344,7 @@ def densify(
     trust: float = 0.03,
     screen_m: float | None = None,
     state_weight: float = 0.0,
+    starts: int = 1,
 ) -> DensifyResult:
     """Solve new states offline (see the module docstring): the correction from the nearest
     known state; the Jacobian measured there (central differences, 59 flights); then up to
@@ -278,25 +359,49 @@ def densify(
     chose it). With ``screen_m`` (active learning), each new state first flies those
     controls once: a state they land within ``screen_m`` of the target is one the model
     already serves, and is left alone (``screened``); only the others are solved, so the
-    known states grow where the model misses."""
+    known states grow where the model misses.
+
+    With ``starts`` > 1, the corrections from the ``starts`` best known states
+    (:func:`candidates`) are all flown and the solve starts from the one landing best (by
+    the solve's own score); the first is the model's, so a screen costs no extra flight."""
     spherical = np.asarray(spherical, dtype=float)
-    c, donor, _ = correct(sens, spherical, target, velocity_weight, state_weight)
+    cands, donors, _ = candidates(sens, spherical, target, starts, velocity_weight, state_weight)
+    c, donor = cands[:, 0].copy(), donors[:, 0].copy()
     screened = np.zeros(len(spherical), dtype=bool)
     screen_miss = np.full(len(spherical), np.nan)
     screen_speed = np.full(len(spherical), np.nan)
     screen_flights = 0
+    first: Array | None = None  # touchdown features of the model's own controls, if flown
     if screen_m is not None:
-        first = fly_mpl(_frame(spherical), c, target, record=False)
+        flown = fly_mpl(_frame(spherical), c, target, record=False)
         screen_flights = len(spherical)
-        feat = features(first.final, target)
-        screen_miss = np.hypot(feat[:, 0], feat[:, 1])
-        screen_speed = np.linalg.norm(feat[:, 2:], axis=1)
+        first = features(flown.final, target)
+        screen_miss = np.hypot(first[:, 0], first[:, 1])
+        screen_speed = np.linalg.norm(first[:, 2:], axis=1)
         screened = screen_miss <= screen_m
     rest = np.flatnonzero(~screened)
     if rest.size == 0:
         empty = sens.subset(np.zeros(0, dtype=np.intp))
         return DensifyResult(empty, np.zeros(0, dtype=np.intp), screen_miss, screen_speed,
                              screen_flights, screened)  # fmt: skip
+    if cands.shape[1] > 1:
+        # fly the other starts (all of them if the model's own was not flown), keep the best
+        k0 = 0 if first is None else 1
+        sub = cands[rest, k0:]
+        m, k = sub.shape[:2]
+        flown = fly_mpl(_frame(np.repeat(spherical[rest], k, axis=0)), sub.reshape(-1, DIMS),
+                        target, record=False)  # fmt: skip
+        screen_flights += m * k
+        feat = features(flown.final, target).reshape(m, k, 5)
+        if first is not None:
+            feat = np.concatenate([first[rest, None, :], feat], axis=1)
+        want = sens.landing[donors[rest], 2:]
+        score = np.hypot(feat[..., 0], feat[..., 1]) + velocity_weight * np.linalg.norm(
+            feat[..., 2:] - want, axis=2
+        )
+        pick = np.argmin(np.where(np.isfinite(score), score, np.inf), axis=1)
+        c[rest] = cands[rest, pick]
+        donor[rest] = donors[rest, pick]
     res = _solve(sens, spherical[rest], c[rest], donor[rest], target, iterations, miss_m,
                  speed_mps, velocity_weight, trust)  # fmt: skip
     miss, speed = screen_miss.copy(), screen_speed.copy()
@@ -392,23 +497,50 @@ class FirstOrderModel:
     meta: dict[str, Any] = field(default_factory=dict)
     kind: str = "first-order"
     state_weight: float = STATE_WEIGHT
+    #: a network choosing among the ``selector_k`` best candidates (:mod:`mplcli.ann.selector`)
+    selector: Network | None = None
+    selector_k: int = 1
 
     def identity(self) -> str:
-        """sha256 of the known states, their controls and sensitivities."""
+        """sha256 of the known states, their controls and sensitivities (and the selector)."""
         h = hashlib.sha256(self.kind.encode())
         for a in self.sens.arrays().values():
             h.update(np.ascontiguousarray(a, dtype=np.float64).tobytes())
         h.update(repr((self.velocity_weight, self.state_weight)).encode())
+        if self.selector is not None:
+            h.update(repr(("selector", self.selector_k, self.selector.architecture.sizes,
+                           self.selector.input_map.to_dict(),
+                           self.selector.output_map.to_dict())).encode())  # fmt: skip
+            h.update(np.ascontiguousarray(self.selector.params).tobytes())
         return h.hexdigest()
 
+    def _ranked(self, states: pd.DataFrame) -> tuple[Array, NDArray[np.intp], Array]:
+        """The selector's candidates, ``(m, k, ...)``, from its best pick down."""
+        from mplcli.ann import selector
+
+        assert self.selector is not None
+        c, donor, size, feats = candidate_features(
+            self.sens, states[list(SPHERICAL)].to_numpy(float), self.target, self.selector_k,
+            self.velocity_weight, self.state_weight)  # fmt: skip
+        rows = np.arange(len(c))[:, None]
+        by = selector.order(self.selector, feats)
+        return c[rows, by], donor[rows, by], size[rows, by]
+
     def controls(self, states: pd.DataFrame) -> tuple[Array, NDArray[np.intp], Array]:
-        """Controls, donor rows and correction sizes for a states table."""
+        """Controls, donor rows and correction sizes for a states table (with a selector:
+        the candidate it predicts to land closest)."""
+        if self.selector is not None:
+            c, donor, size = self._ranked(states)
+            return c[:, 0], donor[:, 0], size[:, 0]
         return correct(self.sens, states[list(SPHERICAL)].to_numpy(float), self.target,
                        self.velocity_weight, self.state_weight)  # fmt: skip
 
     def candidates(self, states: pd.DataFrame, k: int) -> Array:
         """``(m, k, 25)``: per state, the corrections from its ``k`` best known states (the
-        first is :meth:`controls`'), for seeding a swarm with several centres."""
+        first is :meth:`controls`'), for seeding a swarm with several centres. With a
+        selector, at most its ``selector_k``, in its order."""
+        if self.selector is not None:
+            return self._ranked(states)[0][:, : max(1, k)]
         return candidates(self.sens, states[list(SPHERICAL)].to_numpy(float), self.target, k,
                           self.velocity_weight, self.state_weight)[0]  # fmt: skip
 
@@ -431,6 +563,9 @@ def save(model: FirstOrderModel, path: str | Path, extra_files: dict[str, bytes]
                 "target": model.target, "velocity_weight": model.velocity_weight,
                 "state_weight": model.state_weight,
                 "identity": model.identity(), **model.meta}  # fmt: skip
+        if model.selector is not None:
+            save_network(model.selector, tmp / SELECTOR_FILE)
+            meta["selector_k"] = model.selector_k
         (tmp / "first_order.json").write_text(json.dumps(meta, indent=2) + "\n")
 
     return write_model_dir(path, "first_order.json", fill, extra_files)
@@ -453,13 +588,17 @@ def load(path: str | Path) -> FirstOrderModel:
         sens = Sensitivities(**arrays["sensitivity"])
         reference = Reference(**arrays["reference"])
         core = {"format", "version", "kind", "target", "velocity_weight", "state_weight",
-                "identity"}  # fmt: skip
+                "identity", "selector_k"}  # fmt: skip
+        selector = None
+        if "selector_k" in meta:
+            selector = load_network(root / SELECTOR_FILE)
         model = FirstOrderModel(
             sens=sens, reference=reference,
             target={k: float(v) for k, v in meta["target"].items()},
             velocity_weight=float(meta["velocity_weight"]),
             state_weight=float(meta.get("state_weight", 0.0)),
             meta={k: v for k, v in meta.items() if k not in core},
+            selector=selector, selector_k=int(meta.get("selector_k", 1)),
         )  # fmt: skip
     except (KeyError, TypeError, ValueError) as exc:
         raise MplcliError(f"{root}: incomplete first-order model ({exc})") from None

@@ -17,6 +17,7 @@ import pandas as pd
 
 from mplcli.ann import datasets as ds
 from mplcli.ann import firstorder as fo
+from mplcli.ann import selector
 from mplcli.ann.flight import fly_mpl
 from mplcli.ann.model import Reference
 from mplcli.ann.runs import SPHERICAL, TrainingSet, load_runs, match_states
@@ -44,6 +45,14 @@ class FirstOrderOptions:
     base: str | None = None
     #: active learning: densify only the new states the model's controls miss by more
     densify_screen_m: float | None = None
+    #: candidates flown per new state, the solve starting from the best
+    densify_starts: int = 1
+    #: fresh states whose candidates are flown to train the selector network (None: none)
+    selector_states: str | None = None
+    selector_n: int = 8000
+    selector_k: int = 8
+    selector_hidden: tuple[int, ...] = (32, 16)
+    selector_epochs: int = 300
 
     def __post_init__(self) -> None:
         if not 0 < self.step < 0.1:
@@ -59,21 +68,33 @@ class FirstOrderOptions:
             raise MplcliError(f"--workers must be >= 1, got {self.workers}")
         if self.densify_screen_m is not None and not self.densify_screen_m > 0:
             raise MplcliError(f"--densify-screen must be > 0 m, got {self.densify_screen_m:g}")
-        if (self.base is not None or self.densify_screen_m is not None) and not self.densify:
-            raise MplcliError("--base and --densify-screen only act with --densify N")
+        if self.densify_screen_m is not None and not self.densify:
+            raise MplcliError("--densify-screen only acts with --densify N")
+        if self.base is not None and not (self.densify or self.selector_states):
+            raise MplcliError("--base only acts with --densify N or --selector-states")
+        if self.densify_starts < 1:
+            raise MplcliError(f"--densify-starts must be >= 1, got {self.densify_starts}")
+        if self.selector_n < 10 or self.selector_k < 2 or self.selector_epochs < 1:
+            raise MplcliError("--selector-n must be >= 10, --selector-k >= 2, "
+                              "--selector-epochs >= 1")  # fmt: skip
+        if not self.selector_hidden or min(self.selector_hidden) < 1:
+            raise MplcliError(f"--selector-hidden: layer sizes >= 1, got {self.selector_hidden}")
 
     def identity(self) -> dict[str, Any]:
         """What a resumed densification must share with the interrupted one (options added
-        later appear only when set, so an older interrupted build still resumes)."""
-        later = ("base", "densify_screen_m")
+        later appear only when not at their default, so an older interrupted build still
+        resumes; the selector's options do not touch the densification)."""
+        later = {"base": None, "densify_screen_m": None, "densify_starts": 1}
         return {k: v for k, v in asdict(self).items()
-                if k != "workers" and not (k in later and v is None)}  # fmt: skip
+                if k != "workers" and not k.startswith("selector_")
+                and not (k in later and v == later[k])}  # fmt: skip
 
     def start_weight(self) -> float:
         """The state weight of densification's starting correction: the model's own with a
         screen (the screen flies the controls the model would give), else 0 (as the
         documented builds without one)."""
-        return self.state_weight if self.densify_screen_m is not None else 0.0
+        later = self.densify_screen_m is not None or self.densify_starts > 1
+        return self.state_weight if later else 0.0
 
 
 @dataclass(frozen=True, eq=False)
@@ -90,16 +111,20 @@ class FirstOrderResult:
     n_start: int  #: known states before densifying (the runs' optimized ones, or the base's)
 
 
-def _candidates(ts: TrainingSet, opts: FirstOrderOptions, seen_before: np.ndarray
-                ) -> pd.DataFrame:  # fmt: skip
-    table, label = load_states(opts.densify_states)
+def _candidates(ts: TrainingSet, opts: FirstOrderOptions, seen_before: np.ndarray,
+                path: str | None = None, n: int | None = None, key: int = 7,
+                what: str = "--densify") -> pd.DataFrame:  # fmt: skip
+    """``n`` (default ``--densify``) states drawn from ``path`` (default
+    ``--densify-states``), none of them a state of the runs or ``seen_before``."""
+    table, label = load_states(opts.densify_states if path is None else path)
     seen = match_states(table, ts.initial) | match_states(table, ds.state_table(seen_before))
     pool = np.flatnonzero(~seen)
     if pool.size == 0:
-        raise MplcliError(f"--densify: every state of {label} is already in the runs"
+        raise MplcliError(f"{what}: every state of {label} is already in the runs"
                           + (" or the base model" if opts.base else ""))  # fmt: skip
-    rng = np.random.default_rng(np.random.SeedSequence(opts.seed, spawn_key=(7,)))
-    take = rng.choice(pool, size=min(opts.densify, pool.size), replace=False)
+    rng = np.random.default_rng(np.random.SeedSequence(opts.seed, spawn_key=(key,)))
+    count = opts.densify if n is None else n
+    take = rng.choice(pool, size=min(count, pool.size), replace=False)
     out = table.iloc[np.sort(take)].copy()
     if "source_index" not in out:
         out["source_index"] = np.sort(take).astype(np.int64)
@@ -226,12 +251,84 @@ def build(
         }
     model = fo.FirstOrderModel(sens, reference, target, opts.velocity_weight, meta,
                                state_weight=opts.state_weight)  # fmt: skip
+    if opts.selector_states is not None:
+        picked = _candidates(ts, opts, np.vstack(seen_spherical), opts.selector_states,
+                             opts.selector_n, key=9, what="--selector-states")  # fmt: skip
+        fit, n_flights = _train_selector(model, picked, opts, say, echo is not None)
+        flights += n_flights
+        meta["training"]["flights"] = flights
+        meta["training"]["selector"] = {
+            "states": len(picked), "selector_states": opts.selector_states,
+            "k": opts.selector_k, "hidden": list(opts.selector_hidden),
+            "epochs": fit.epochs, "max_epochs": opts.selector_epochs,
+            "stop_reason": fit.stop_reason, "train_perf": fit.train_perf,
+            "val_perf": fit.val_perf, "flights": n_flights,
+            "chosen_within_100_m": fit.chosen_within_100_m,
+            "first_within_100_m": fit.first_within_100_m,
+            "best_within_100_m": fit.best_within_100_m,
+        }  # fmt: skip
+        seen = np.vstack([*seen_spherical, picked[list(SPHERICAL)].to_numpy(float)])
+        reference = replace(reference, run_spherical=seen)
+        model = replace(model, reference=reference, meta=meta, selector=fit.network,
+                        selector_k=opts.selector_k)  # fmt: skip
     path = fo.save(model, output)
     if opts.densify:
         shutil.rmtree(_work_path(Path(output)), ignore_errors=True)
     return FirstOrderResult(
         model, path, len(ts), len(sens), densified, candidates, flights, n_start
     )
+
+
+_SelectorTask = tuple[fo.Sensitivities, np.ndarray, dict[str, float], int, float, float, int]
+
+
+def _selector_chunk(task: _SelectorTask) -> tuple[int, np.ndarray, np.ndarray]:
+    """The candidates' features and flown misses of one chunk of states."""
+    sens, spherical, target, k, velocity_weight, state_weight, index = task
+    c, _, _, feats = fo.candidate_features(sens, spherical, target, k, velocity_weight,
+                                           state_weight)  # fmt: skip
+    m, kk = c.shape[:2]
+    frame = ds.state_table(np.repeat(spherical, kk, axis=0))
+    flown = fly_mpl(frame, c.reshape(-1, c.shape[2]), target, record=False)
+    return index, feats, flown.miss_distance_m.reshape(m, kk)
+
+
+def _train_selector(model: fo.FirstOrderModel, states: pd.DataFrame, opts: FirstOrderOptions,
+                    say: Callable[[str], None], progress: bool
+                    ) -> tuple[selector.SelectorFit, int]:  # fmt: skip
+    """Fly each state's ``selector_k`` candidates (chunks in ``--workers`` processes; the
+    result does not depend on them) and fit the selector to where they landed."""
+    spherical = states[list(SPHERICAL)].to_numpy(float)
+    step = 250
+    bounds = list(range(0, len(spherical), step))
+    tasks = [(model.sens, spherical[b : b + step], model.target, opts.selector_k,
+              model.velocity_weight, model.state_weight, i)
+             for i, b in enumerate(bounds)]  # fmt: skip
+    say(f"selector: flying the {opts.selector_k} best candidates of {len(states)} new states")
+    parts: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=len(tasks), unit="chunk", desc="selector")
+    try:
+        for i, feats, miss in map_unordered(_selector_chunk, tasks, opts.workers):
+            parts[i] = (feats, miss)
+            if bar is not None:
+                bar.update(1)
+    finally:
+        if bar is not None:
+            bar.close()
+    feats = np.concatenate([parts[i][0] for i in range(len(bounds))])
+    miss = np.concatenate([parts[i][1] for i in range(len(bounds))])
+    rng = np.random.default_rng(np.random.SeedSequence(opts.seed, spawn_key=(8,)))
+    fit = selector.fit(feats, miss, opts.selector_hidden, opts.selector_epochs, rng)
+    say(
+        f"selector: {fit.epochs} epochs ({fit.stop_reason}); on its own states the chosen "
+        f"candidate lands within 100 m in {100 * fit.chosen_within_100_m:.1f} % (the first "
+        f"{100 * fit.first_within_100_m:.1f} %, the best {100 * fit.best_within_100_m:.1f} %)"
+    )
+    return fit, int(miss.size)
 
 
 def _base(opts: FirstOrderOptions, ts: TrainingSet, target: dict[str, float]
@@ -312,7 +409,8 @@ def _densify_chunk(task: _Task) -> tuple[int, fo.DensifyResult]:
     sens, spherical, target, opts, miss_m, index = task
     res = fo.densify(sens, spherical, target, opts.densify_iterations, miss_m,
                      opts.densify_speed_mps, opts.velocity_weight,
-                     screen_m=opts.densify_screen_m, state_weight=opts.start_weight())  # fmt: skip
+                     screen_m=opts.densify_screen_m, state_weight=opts.start_weight(),
+                     starts=opts.densify_starts)  # fmt: skip
     return index, res
 
 

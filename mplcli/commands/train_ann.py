@@ -222,6 +222,29 @@ def _hidden(ctx: click.Context, param: click.Parameter, value: str) -> tuple[int
     help="first-order --densify: fly the model's controls for each new state first, and "
     "solve only those landing farther than this from the target (active learning).",
 )
+@click.option(
+    "--densify-starts",
+    type=int,
+    default=1,
+    show_default=True,
+    help="first-order --densify: fly the corrections from this many best known states and "
+    "start the solve from the one landing best.",
+)
+@click.option(
+    "--selector-states",
+    type=click.Path(path_type=Path),
+    default=None,
+    help="first-order: train a network choosing among each state's --selector-k candidates "
+    "on --selector-n states drawn from this file (each candidate flown once).",
+)
+@click.option("--selector-n", type=int, default=8000, show_default=True,
+              help="first-order --selector-states: states to fly.")  # fmt: skip
+@click.option("--selector-k", type=int, default=8, show_default=True,
+              help="first-order --selector-states: candidates per state.")  # fmt: skip
+@click.option("--selector-hidden", default="32,16", show_default=True, callback=_hidden,
+              help="first-order --selector-states: hidden layer sizes.")  # fmt: skip
+@click.option("--selector-epochs", type=int, default=300, show_default=True,
+              help="first-order --selector-states: lbfgs epochs.")  # fmt: skip
 @click.option("--no-progress", is_flag=True, help="No progress bar.")
 def train_ann(runs: tuple[Path, ...], kind: str, output: Path, hidden: tuple[int, ...],
               trainer: str, epochs: int, seed: int, performance: str, learning_rate: float,
@@ -232,6 +255,8 @@ def train_ann(runs: tuple[Path, ...], kind: str, output: Path, hidden: tuple[int
               state_weight: float, densify: int,
               densify_states: Path | None, densify_rounds: int, densify_iterations: int,
               densify_speed: float, workers: int, base: Path | None, densify_screen: float | None,
+              densify_starts: int, selector_states: Path | None, selector_n: int,
+              selector_k: int, selector_hidden: tuple[int, ...], selector_epochs: int,
               no_progress: bool) -> None:  # fmt: skip
     """Train a neural reference-trajectory generator on the campaign directories RUN...
 
@@ -249,7 +274,11 @@ def train_ann(runs: tuple[Path, ...], kind: str, output: Path, hidden: tuple[int
             densify_rounds=densify_rounds, densify_iterations=densify_iterations, seed=seed,
             densify_speed_mps=densify_speed, workers=workers,
             base=None if base is None else str(base),
-            densify_screen_m=densify_screen,
+            densify_screen_m=densify_screen, densify_starts=densify_starts,
+            selector_states=None if selector_states is None else str(selector_states),
+            selector_n=selector_n, selector_k=selector_k,
+            selector_hidden=selector_hidden,
+            selector_epochs=selector_epochs,
         )  # fmt: skip
         say = None if no_progress else (lambda m: click.echo(m, err=True))
         fo = build(tuple(str(r) for r in runs), str(output), opts, success_m, success_mps, say)
