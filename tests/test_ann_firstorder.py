@@ -86,14 +86,15 @@ def test_candidates_are_the_best_known_states_corrections(known: fo.Sensitivitie
     three = fo.Sensitivities(spherical, far.controls, far.landing, far.jacobian,
                              far.state_jacobian)  # fmt: skip
     query = _moved(known.spherical, 200.0, 100.0)
-    rows, donors, steps = fo.candidates(three, query, DEFAULT_TARGET, 3)
+    ranked = fo.candidates(three, query, DEFAULT_TARGET, 3)
+    rows, donors, steps = ranked.controls, ranked.donors, ranked.steps
     assert rows.shape == (1, 3, 25) and donors.tolist() == [[0, 1, 2]]
     assert steps[0, 0] < steps[0, 1] < steps[0, 2]
     c, d, st = fo.correct(three, query, DEFAULT_TARGET)
     np.testing.assert_array_equal(rows[:, 0], c)
     assert d.tolist() == [0] and st[0] == steps[0, 0]
     # asking for more than are known gives what is known
-    assert fo.candidates(three, query, DEFAULT_TARGET, 10)[0].shape == (1, 3, 25)
+    assert fo.candidates(three, query, DEFAULT_TARGET, 10).controls.shape == (1, 3, 25)
 
 
 def test_densify_solves_a_moved_state_with_newton(known: fo.Sensitivities) -> None:
@@ -362,10 +363,15 @@ def test_selector_model_end_to_end(campaign: Path, tmp_path: Path) -> None:
     # the model flies the candidate its network ranks first, and loads back identically
     probe = states.iloc[[150, 151, 152]].reset_index(drop=True)
     sph = probe[list(SPHERICAL)].to_numpy(float)
-    c, _, _, feats = fo.candidate_features(model.sens, sph, model.target, 3,
-                                           model.velocity_weight, model.state_weight)  # fmt: skip
-    pick = selector.choose(model.selector, feats)
-    np.testing.assert_array_equal(model.controls(probe)[0], c[np.arange(3), pick])
+    ranked = fo.candidates(model.sens, sph, model.target, 3, model.velocity_weight,
+                           model.state_weight, with_features=True)  # fmt: skip
+    assert ranked.features is not None and ranked.features.shape == (
+        3,
+        3,
+        len(fo.SELECTOR_FEATURES),
+    )
+    pick = selector.choose(model.selector, ranked.features)
+    np.testing.assert_array_equal(model.controls(probe)[0], ranked.controls[np.arange(3), pick])
     np.testing.assert_array_equal(model.candidates(probe, 2)[:, 0], model.controls(probe)[0])
     again = fo.load(picked)
     np.testing.assert_array_equal(again.controls(probe)[0], model.controls(probe)[0])

@@ -201,24 +201,19 @@ def correct(
     donor : (m,) row of the known state each correction starts from
     step : (m,) size of the correction, in units of the controls' ranges
     """
-    controls, donor, step = candidates(sens, spherical, target, 1, velocity_weight, state_weight)
-    return controls[:, 0], donor[:, 0], step[:, 0]
+    best = candidates(sens, spherical, target, 1, velocity_weight, state_weight)
+    return best.controls[:, 0], best.donors[:, 0], best.steps[:, 0]
 
 
-def candidates(
-    sens: Sensitivities,
-    spherical: Array,
-    target: Mapping[str, float],
-    k: int,
-    velocity_weight: float = 10.0,
-    state_weight: float = STATE_WEIGHT,
-) -> tuple[Array, NDArray[np.intp], Array]:
-    """The corrections from the ``k`` best known states of each new state, best first (the
-    first is :func:`correct`'s), no flight made: ``(m, k, 25)`` controls, ``(m, k)`` donor
-    rows and correction sizes."""
-    controls, donor, size, _ = _rank(sens, spherical, target, k, velocity_weight, state_weight,
-                                     False)  # fmt: skip
-    return controls, donor, size
+@dataclass(frozen=True, eq=False)
+class Candidates:
+    """The corrections from each new state's ``k`` best known states, best first (the first
+    is :func:`correct`'s)."""
+
+    controls: Array  #: (m, k, 25), clipped into the search box
+    donors: NDArray[np.intp]  #: (m, k) rows of the known states
+    steps: Array  #: (m, k) sizes of the corrections, in units of the controls' ranges
+    features: Array | None = None  #: (m, k, len(SELECTOR_FEATURES)) when asked for
 
 
 #: What the candidate selector (:mod:`mplcli.ann.selector`) sees of each of a state's ``k``
@@ -237,31 +232,17 @@ SELECTOR_FEATURES = (
 )  # fmt: skip
 
 
-def candidate_features(
+def candidates(
     sens: Sensitivities,
     spherical: Array,
     target: Mapping[str, float],
     k: int,
     velocity_weight: float = 10.0,
     state_weight: float = STATE_WEIGHT,
-) -> tuple[Array, NDArray[np.intp], Array, Array]:
-    """:func:`candidates` and, per candidate, its :data:`SELECTOR_FEATURES`
-    ``(m, k, len(SELECTOR_FEATURES))``."""
-    controls, donor, size, feats = _rank(sens, spherical, target, k, velocity_weight,
-                                         state_weight, True)  # fmt: skip
-    assert feats is not None
-    return controls, donor, size, feats
-
-
-def _rank(
-    sens: Sensitivities,
-    spherical: Array,
-    target: Mapping[str, float],
-    k: int,
-    velocity_weight: float,
-    state_weight: float,
-    with_features: bool,
-) -> tuple[Array, NDArray[np.intp], Array, Array | None]:
+    with_features: bool = False,
+) -> Candidates:
+    """The corrections from the ``k`` best known states (at most all) of each new state, no
+    flight made; ``with_features``: also each candidate's :data:`SELECTOR_FEATURES`."""
     spherical = np.atleast_2d(np.asarray(spherical, dtype=float))
     k = max(1, min(int(k), len(sens)))
     lower, upper = control_space().arrays()
@@ -316,7 +297,7 @@ def _rank(
             np.log10(1.0 + cross_miss), score[best] / max(score[best[0]], 1e-300),
         ])  # fmt: skip
     controls = clip_controls(out.reshape(-1, DIMS)).reshape(out.shape)
-    return controls, donor, size, feats
+    return Candidates(controls, donor, size, feats)
 
 
 @dataclass(frozen=True)
@@ -365,7 +346,8 @@ def densify(
     (:func:`candidates`) are all flown and the solve starts from the one landing best (by
     the solve's own score); the first is the model's, so a screen costs no extra flight."""
     spherical = np.asarray(spherical, dtype=float)
-    cands, donors, _ = candidates(sens, spherical, target, starts, velocity_weight, state_weight)
+    ranked = candidates(sens, spherical, target, starts, velocity_weight, state_weight)
+    cands, donors = ranked.controls, ranked.donors
     c, donor = cands[:, 0].copy(), donors[:, 0].copy()
     screened = np.zeros(len(spherical), dtype=bool)
     screen_miss = np.full(len(spherical), np.nan)
@@ -519,12 +501,13 @@ class FirstOrderModel:
         from mplcli.ann import selector
 
         assert self.selector is not None
-        c, donor, size, feats = candidate_features(
-            self.sens, states[list(SPHERICAL)].to_numpy(float), self.target, self.selector_k,
-            self.velocity_weight, self.state_weight)  # fmt: skip
-        rows = np.arange(len(c))[:, None]
-        by = selector.order(self.selector, feats)
-        return c[rows, by], donor[rows, by], size[rows, by]
+        ranked = candidates(self.sens, states[list(SPHERICAL)].to_numpy(float), self.target,
+                            self.selector_k, self.velocity_weight, self.state_weight,
+                            with_features=True)  # fmt: skip
+        assert ranked.features is not None
+        rows = np.arange(len(ranked.controls))[:, None]
+        by = selector.order(self.selector, ranked.features)
+        return ranked.controls[rows, by], ranked.donors[rows, by], ranked.steps[rows, by]
 
     def controls(self, states: pd.DataFrame) -> tuple[Array, NDArray[np.intp], Array]:
         """Controls, donor rows and correction sizes for a states table (with a selector:
@@ -542,7 +525,7 @@ class FirstOrderModel:
         if self.selector is not None:
             return self._ranked(states)[0][:, : max(1, k)]
         return candidates(self.sens, states[list(SPHERICAL)].to_numpy(float), self.target, k,
-                          self.velocity_weight, self.state_weight)[0]  # fmt: skip
+                          self.velocity_weight, self.state_weight).controls  # fmt: skip
 
 
 def is_first_order(path: str | Path) -> bool:

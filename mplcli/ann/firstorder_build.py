@@ -285,8 +285,10 @@ _SelectorTask = tuple[fo.Sensitivities, np.ndarray, dict[str, float], int, float
 def _selector_chunk(task: _SelectorTask) -> tuple[int, np.ndarray, np.ndarray]:
     """The candidates' features and flown misses of one chunk of states."""
     sens, spherical, target, k, velocity_weight, state_weight, index = task
-    c, _, _, feats = fo.candidate_features(sens, spherical, target, k, velocity_weight,
-                                           state_weight)  # fmt: skip
+    ranked = fo.candidates(sens, spherical, target, k, velocity_weight, state_weight,
+                           with_features=True)  # fmt: skip
+    c, feats = ranked.controls, ranked.features
+    assert feats is not None
     m, kk = c.shape[:2]
     frame = ds.state_table(np.repeat(spherical, kk, axis=0))
     flown = fly_mpl(frame, c.reshape(-1, c.shape[2]), target, record=False)
