@@ -173,3 +173,18 @@ def test_campaign_as_warm_start_source(states_file: Path, tmp_path: Path) -> Non
     )
     with pytest.raises(MplcliError, match="aims at"):
         campaign_donors([camp], {"lonref": 0.0, "latrefgd": 0.0, "altref": 0.0})
+
+
+def test_bench_summary_counts_unreached_states_as_the_budget() -> None:
+    from mplcli.ann.warmbench import summarize
+
+    table = pd.DataFrame({"cold_evaluations": [100.0, np.nan, np.nan],
+                          "warm_evaluations": [10.0, 20.0, np.nan]})  # fmt: skip
+    s = summarize(table, 1000)
+    # all states: 2,100 / 3 cold against 1,030 / 3 warm
+    assert s["mean_ratio"] == pytest.approx(2100 / 1030)
+    assert s["cold_median_evaluations"] == 1000 and s["warm_median_evaluations"] == 20
+    # the state neither arm reached is left out of the second mean: 1,100 / 2 against 30 / 2
+    assert s["reached_states"] == 2 and s["mean_ratio_reached"] == pytest.approx(1100 / 30)
+    # per-state ratios only where both arms reached
+    assert s["median_state_ratio"] == pytest.approx(10.0)

@@ -128,12 +128,17 @@ def measure(
 
 def summarize(table: pd.DataFrame, budget: int) -> dict[str, float]:
     """Reach rates and median / mean evaluations to the goal over all states (a state that
-    never reached it counts as the whole budget, so the cold figure is a lower bound), their
-    ratios, and the median of the per-state ratios over states both arms reached."""
+    never reached it counts as the whole budget, so that arm's figure is a lower bound),
+    their ratios, the means again over the states at least one arm reached (a state neither
+    reached adds the same budget to both means and says nothing of the warm start), and the
+    median of the per-state ratios over states both arms reached."""
     cold = table["cold_evaluations"].astype("float").fillna(budget).to_numpy()
     warm = table["warm_evaluations"].astype("float").fillna(budget).to_numpy()
     both = table["cold_evaluations"].notna() & table["warm_evaluations"].notna()
+    either = (table["cold_evaluations"].notna() | table["warm_evaluations"].notna()).to_numpy()
     per_state = cold[both.to_numpy()] / warm[both.to_numpy()]
+    cold_r = float(np.mean(cold[either])) if either.any() else float("nan")
+    warm_r = float(np.mean(warm[either])) if either.any() else float("nan")
     return {
         "states": float(len(table)),
         "cold_reached_percent": 100.0 * float(table["cold_evaluations"].notna().mean()),
@@ -144,5 +149,9 @@ def summarize(table: pd.DataFrame, budget: int) -> dict[str, float]:
         "warm_mean_evaluations": float(np.mean(warm)),
         "median_ratio": float(np.median(cold)) / max(float(np.median(warm)), 1.0),
         "mean_ratio": float(np.mean(cold)) / max(float(np.mean(warm)), 1.0),
+        "reached_states": float(either.sum()),
+        "cold_mean_reached": cold_r,
+        "warm_mean_reached": warm_r,
+        "mean_ratio_reached": cold_r / max(warm_r, 1.0) if either.any() else float("nan"),
         "median_state_ratio": float(np.median(per_state)) if per_state.size else float("nan"),
     }

@@ -86,6 +86,11 @@ def bench_warm_start(source: Path, n: int, states_path: Path | None, seed: int, 
         f"{s['warm_mean_evaluations']:.0f} (ratio {s['mean_ratio']:.2f}); median per-state "
         f"ratio {s['median_state_ratio']:.2f}"
     )
+    click.echo(
+        f"  over the {s['reached_states']:.0f} states either arm reached: mean cold "
+        f"{s['cold_mean_reached']:.0f}, warm {s['warm_mean_reached']:.0f} "
+        f"(ratio {s['mean_ratio_reached']:.2f})"
+    )
     if output is not None:
         write_states(table, output)
 
