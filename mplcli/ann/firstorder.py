@@ -45,6 +45,7 @@ import numpy as np
 import pandas as pd
 from numpy.typing import NDArray
 
+from mplcli.ann import selector
 from mplcli.ann.flight import clip_controls, fly_mpl
 from mplcli.ann.model import AnnModel, Reference, load_model, read_model_json, write_model_dir
 from mplcli.ann.runs import SPHERICAL
@@ -498,8 +499,6 @@ class FirstOrderModel:
 
     def _ranked(self, states: pd.DataFrame) -> tuple[Array, NDArray[np.intp], Array]:
         """The selector's candidates, ``(m, k, ...)``, from its best pick down."""
-        from mplcli.ann import selector
-
         assert self.selector is not None
         ranked = candidates(self.sens, states[list(SPHERICAL)].to_numpy(float), self.target,
                             self.selector_k, self.velocity_weight, self.state_weight,

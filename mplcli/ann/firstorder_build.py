@@ -111,13 +111,14 @@ class FirstOrderResult:
     n_start: int  #: known states before densifying (the runs' optimized ones, or the base's)
 
 
-def _candidates(ts: TrainingSet, opts: FirstOrderOptions, seen_before: np.ndarray,
+def _candidates(opts: FirstOrderOptions, seen_before: np.ndarray,
                 path: str | None = None, n: int | None = None, key: int = 7,
                 what: str = "--densify") -> pd.DataFrame:  # fmt: skip
     """``n`` (default ``--densify``) states drawn from ``path`` (default
-    ``--densify-states``), none of them a state of the runs or ``seen_before``."""
+    ``--densify-states``), none of them one of ``seen_before`` (the runs' states and, with a
+    base model, every state it saw)."""
     table, label = load_states(opts.densify_states if path is None else path)
-    seen = match_states(table, ts.initial) | match_states(table, ds.state_table(seen_before))
+    seen = match_states(table, ds.state_table(seen_before))
     pool = np.flatnonzero(~seen)
     if pool.size == 0:
         raise MplcliError(f"{what}: every state of {label} is already in the runs"
@@ -188,7 +189,7 @@ def build(
     n_start = len(sens)
     densified = candidates = screened = 0
     if opts.densify:
-        cand = _candidates(ts, opts, np.vstack(seen_spherical))
+        cand = _candidates(opts, np.vstack(seen_spherical))
         candidates = len(cand)
         seen_spherical.append(cand[list(SPHERICAL)].to_numpy(float))
         work = _work_dir(Path(output), opts, ts, None if base is None else base.identity())
@@ -252,7 +253,7 @@ def build(
     model = fo.FirstOrderModel(sens, reference, target, opts.velocity_weight, meta,
                                state_weight=opts.state_weight)  # fmt: skip
     if opts.selector_states is not None:
-        picked = _candidates(ts, opts, np.vstack(seen_spherical), opts.selector_states,
+        picked = _candidates(opts, np.vstack(seen_spherical), opts.selector_states,
                              opts.selector_n, key=9, what="--selector-states")  # fmt: skip
         fit, n_flights = _train_selector(model, picked, opts, say, echo is not None)
         flights += n_flights
