@@ -65,6 +65,9 @@ def test_donors_are_nearest_in_scaled_distance() -> None:
     assert donors.nearest(query).tolist() == [1, 1]
     query[1, 0] = 0.4  # now 0.57 from 0, 0.72 from 1, 0.41 from 2
     assert donors.nearest(query).tolist() == [1, 2]
+    # the k nearest, nearest first (at most all donors)
+    assert donors.nearest(query, 2).tolist() == [[1, 0], [2, 0]]
+    assert donors.nearest(query, 5).tolist() == [[1, 0, 2], [2, 0, 1]]
 
 
 def test_tree_order_is_a_minimum_spanning_tree_from_the_middle() -> None:
