@@ -357,6 +357,7 @@ def test_selector_model_end_to_end(campaign: Path, tmp_path: Path) -> None:
     assert model.identity() != base.identity()
     info = json.loads((picked / "first_order.json").read_text())["training"]["selector"]
     assert info["states"] == 30 and info["flights"] == 90
+    assert (picked / "selector_curve.png").read_bytes()[:4] == b"\x89PNG"
     # the 30 selector states count as seen: never drawn for evaluation
     seen, before = model.reference.run_spherical, base.reference.run_spherical
     assert seen is not None and before is not None and len(seen) == len(before) + 30

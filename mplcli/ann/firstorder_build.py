@@ -21,6 +21,7 @@ from mplcli.ann import selector
 from mplcli.ann.flight import fly_mpl
 from mplcli.ann.model import Reference
 from mplcli.ann.runs import SPHERICAL, TrainingSet, load_runs, match_states
+from mplcli.ann.train import epoch_progress
 from mplcli.campaign.runner import map_unordered
 from mplcli.errors import MplcliError
 from mplcli.pipeline.states import load_states
@@ -252,6 +253,7 @@ def build(
         }
     model = fo.FirstOrderModel(sens, reference, target, opts.velocity_weight, meta,
                                state_weight=opts.state_weight)  # fmt: skip
+    extra: dict[str, bytes] | None = None
     if opts.selector_states is not None:
         picked = _candidates(opts, np.vstack(seen_spherical), opts.selector_states,
                              opts.selector_n, key=9, what="--selector-states")  # fmt: skip
@@ -262,8 +264,8 @@ def build(
             "states": len(picked), "selector_states": opts.selector_states,
             "k": opts.selector_k, "hidden": list(opts.selector_hidden),
             "epochs": fit.epochs, "max_epochs": opts.selector_epochs,
-            "stop_reason": fit.stop_reason, "train_perf": fit.train_perf,
-            "val_perf": fit.val_perf, "flights": n_flights,
+            "stop_reason": fit.stop_reason, "train_perf": fit.record.best_train_perf,
+            "val_perf": fit.record.best_val_perf, "flights": n_flights,
             "chosen_within_100_m": fit.chosen_within_100_m,
             "first_within_100_m": fit.first_within_100_m,
             "best_within_100_m": fit.best_within_100_m,
@@ -272,7 +274,8 @@ def build(
         reference = replace(reference, run_spherical=seen)
         model = replace(model, reference=reference, meta=meta, selector=fit.network,
                         selector_k=opts.selector_k)  # fmt: skip
-    path = fo.save(model, output)
+        extra = {"selector_curve.png": _curve_png(fit, len(picked), opts.selector_k)}
+    path = fo.save(model, output, extra)
     if opts.densify:
         shutil.rmtree(_work_path(Path(output)), ignore_errors=True)
     return FirstOrderResult(
@@ -325,13 +328,30 @@ def _train_selector(model: fo.FirstOrderModel, states: pd.DataFrame, opts: First
     feats = np.concatenate([parts[i][0] for i in range(len(bounds))])
     miss = np.concatenate([parts[i][1] for i in range(len(bounds))])
     rng = np.random.default_rng(np.random.SeedSequence(opts.seed, spawn_key=(8,)))
-    fit = selector.fit(feats, miss, opts.selector_hidden, opts.selector_epochs, rng)
+    with epoch_progress(opts.selector_epochs, "selector training", progress) as on_epoch:
+        fit = selector.fit(feats, miss, opts.selector_hidden, opts.selector_epochs, rng,
+                           on_epoch)  # fmt: skip
     say(
         f"selector: {fit.epochs} epochs ({fit.stop_reason}); on its own states the chosen "
         f"candidate lands within 100 m in {100 * fit.chosen_within_100_m:.1f} % (the first "
         f"{100 * fit.first_within_100_m:.1f} %, the best {100 * fit.best_within_100_m:.1f} %)"
     )
     return fit, int(miss.size)
+
+
+def _curve_png(fit: selector.SelectorFit, states: int, k: int) -> bytes:
+    """The selector's training curve (``MODEL/selector_curve.png``)."""
+    import io
+
+    from mplcli.plots.nn import training_curve_figure
+
+    rec = fit.record
+    title = (f"candidate selector: {states} states x {k} candidates\n"
+             f"lbfgs, {rec.epochs} epochs, stopped by {rec.stop_reason} "
+             f"({rec.n_train} train / {rec.n_val} validation samples)")  # fmt: skip
+    buf = io.BytesIO()
+    training_curve_figure(rec, title).savefig(buf, format="png", dpi=120)
+    return buf.getvalue()
 
 
 def _base(opts: FirstOrderOptions, ts: TrainingSet, target: dict[str, float]

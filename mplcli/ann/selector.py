@@ -15,13 +15,22 @@ Training data: fresh handoff states (not the held-out ones), each candidate flow
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
 
 from mplcli.errors import MplcliError
-from mplcli.nn import Architecture, Network, TrainOptions, create_network, train
+from mplcli.nn import (
+    Architecture,
+    EpochInfo,
+    Network,
+    TrainOptions,
+    TrainRecord,
+    create_network,
+    train,
+)
 
 Array = NDArray[np.float64]
 
@@ -31,13 +40,18 @@ class SelectorFit:
     """A trained selector and how well it chose on its own data."""
 
     network: Network
-    epochs: int
-    stop_reason: str
-    train_perf: float
-    val_perf: float | None
+    record: TrainRecord
     chosen_within_100_m: float  #: share of the training states whose chosen candidate did
     first_within_100_m: float  #: ... and whose first candidate did
     best_within_100_m: float  #: ... and whose best candidate did (the ceiling)
+
+    @property
+    def epochs(self) -> int:
+        return self.record.epochs
+
+    @property
+    def stop_reason(self) -> str:
+        return self.record.stop_reason
 
 
 def target(miss_m: Array) -> Array:
@@ -46,9 +60,10 @@ def target(miss_m: Array) -> Array:
 
 
 def fit(features: Array, miss_m: Array, hidden: tuple[int, ...], epochs: int,
-        rng: np.random.Generator) -> SelectorFit:  # fmt: skip
+        rng: np.random.Generator, callback: Callable[[EpochInfo], None] | None = None
+        ) -> SelectorFit:  # fmt: skip
     """Train on ``(m, k, p)`` features and the ``(m, k)`` flown misses (lbfgs, 15 % of the
-    samples held out for early stopping)."""
+    samples held out for early stopping); ``callback`` hears of each epoch."""
     features = np.asarray(features, dtype=float)
     miss_m = np.asarray(miss_m, dtype=float)
     if features.ndim != 3 or miss_m.shape != features.shape[:2]:
@@ -62,15 +77,12 @@ def fit(features: Array, miss_m: Array, hidden: tuple[int, ...], epochs: int,
     arch = Architecture.feedforward(p, hidden, 1, "tansig", "purelin")
     net = create_network(arch, x, y, rng)
     net, rec = train(net, x, y, TrainOptions("lbfgs", epochs=epochs, val_fraction=0.15,
-                                             max_fail=30), rng)  # fmt: skip
+                                             max_fail=30), rng, callback=callback)  # fmt: skip
     pick = choose(net, features)
     chosen = miss_m[np.arange(m), pick]
     return SelectorFit(
         network=net,
-        epochs=int(rec.epochs),
-        stop_reason=str(rec.stop_reason),
-        train_perf=float(rec.best_train_perf),
-        val_perf=None if rec.best_val_perf is None else float(rec.best_val_perf),
+        record=rec,
         chosen_within_100_m=float(np.mean(chosen <= 100.0)),
         first_within_100_m=float(np.mean(miss_m[:, 0] <= 100.0)),
         best_within_100_m=float(np.mean(np.nanmin(miss_m, axis=1) <= 100.0)),

@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 import io
-from collections.abc import Sequence
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
@@ -129,6 +130,29 @@ def build(cfg: TrainConfig, ts: TrainingSet, rng: np.random.Generator
     return ds.interpolated_dataset(good, scale, width), good, meta
 
 
+@contextmanager
+def epoch_progress(total: int, desc: str, enabled: bool
+                   ) -> Iterator[Callable[[EpochInfo], None] | None]:  # fmt: skip
+    """A per-epoch callback drawing a progress bar with the training and validation error
+    (None when not ``enabled``); the bar is closed on leaving."""
+    if not enabled:
+        yield None
+        return
+    from tqdm import tqdm
+
+    bar = tqdm(total=total, unit="epoch", desc=desc)
+
+    def on_epoch(info: EpochInfo) -> None:
+        val = "-" if info.val_perf is None else f"{info.val_perf:.3e}"
+        bar.set_postfix_str(f"train {info.train_perf:.3e}, validation {val}", refresh=False)
+        bar.update(info.epoch - bar.n)
+
+    try:
+        yield on_epoch
+    finally:
+        bar.close()
+
+
 def run(cfg: TrainConfig) -> TrainResult:
     """Load the runs, build the dataset, train, and save the model to ``cfg.output``."""
     ts = load_runs(cfg.runs)
@@ -145,23 +169,8 @@ def run(cfg: TrainConfig) -> TrainResult:
             "needs more than 2 GiB; use gdm, lbfgs or pso, or a smaller --hidden"
         )
     net = create_network(arch, data.x, data.y, rng)
-    bar = None
-    if cfg.progress:
-        from tqdm import tqdm
-
-        bar = tqdm(total=cfg.epochs, unit="epoch", desc=f"train-ann {cfg.kind}")
-
-    def on_epoch(info: EpochInfo) -> None:
-        if bar is not None:
-            val = "-" if info.val_perf is None else f"{info.val_perf:.3e}"
-            bar.set_postfix_str(f"train {info.train_perf:.3e}, validation {val}", refresh=False)
-            bar.update(info.epoch - bar.n)
-
-    try:
+    with epoch_progress(cfg.epochs, f"train-ann {cfg.kind}", cfg.progress) as on_epoch:
         net, record = train(net, data.x, data.y, cfg.options(), rng, callback=on_epoch)
-    finally:
-        if bar is not None:
-            bar.close()
     reference = ds.build_reference(states, states.trajectories)
     reference = replace(reference, run_spherical=ts.initial[list(SPHERICAL)].to_numpy(float))
     options = {k: v for k, v in asdict(cfg).items() if k not in ("runs", "output", "progress",
