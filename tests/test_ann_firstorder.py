@@ -255,7 +255,15 @@ def test_base_model_continues_densifying(campaign: Path, tmp_path: Path) -> None
     with pytest.raises(MplcliError, match="--base only acts with --densify N or --selector-states"):
         _invoke("train-ann", str(campaign), "--kind", "first-order", "-o", str(tmp_path / "x"),
                 "--base", str(first), "--no-progress")  # fmt: skip
-    assert not (tmp_path / "x").exists()
+    # a missing selector states file is refused before any densification (which would leave
+    # its resumable parts behind)
+    from mplcli.ann.firstorder_build import _work_path
+
+    missing = str(tmp_path / "none.parquet")
+    with pytest.raises(MplcliError, match="states file not found"):
+        _invoke("train-ann", str(campaign), "--kind", "first-order", "-o", str(tmp_path / "x"),
+                "--densify", "1", "--selector-states", missing, *loose)  # fmt: skip
+    assert not (tmp_path / "x").exists() and not _work_path(tmp_path / "x").exists()
 
 
 def test_bad_first_order_inputs(campaign: Path, tmp_path: Path) -> None:

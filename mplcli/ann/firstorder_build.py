@@ -168,6 +168,8 @@ def build(
     good = ts.subset(good_rows)
     target = dict(ts.target)
     base = _base(opts, ts, target)
+    if opts.selector_states is not None:
+        load_states(opts.selector_states)  # a bad file fails now, not after the densification
     if base is None:
         say(f"measuring the sensitivities of {len(good)} optimized states "
             f"({1 + 2 * 25 + 2 * len(fo.OTHER)} flights each)")  # fmt: skip
