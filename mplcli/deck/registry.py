@@ -302,7 +302,7 @@ _AERO = _vars(
 )
 
 _GUIDANCE = _vars(
-    "Guidance (aero-angle steering)",
+    "Guidance (steering polynomials)",
     [
         (
             "iguid",
@@ -310,10 +310,12 @@ _GUIDANCE = _vars(
             30,
             "flag",
             0,
-            "guidance flags; iguid(1)=0 aero-angle guidance (the only kind supported), "
-            "iguid(2)=1 separate channels, iguid(6..8) per channel (alpha, beta, bank): 1 "
-            "re-sets the polynomial at this event, 0 carries it over; an event that sets a "
-            "channel's coefficients without its flag re-sets it too",
+            "guidance flags; iguid(1): 0 aero-angle steering (alppc, betpc, bnkpc), 2 "
+            "relative Euler angles (yawpc, pitpc, rolpc point engine 1's thrust; aero still "
+            "flies alpha, beta, bank), settable at any event; iguid(2)=1 separate channels; "
+            "per channel iguid(6..8) (alpha, beta, bank) and iguid(9..11) (yaw, pitch, "
+            "roll): 1 re-sets the polynomial at this event, 0 carries it over; an event that "
+            "sets a channel's coefficients without its flag re-sets it too",
         ),
         (
             "alppc",
@@ -325,6 +327,89 @@ _GUIDANCE = _vars(
         ),
         ("betpc", REAL, 4, "deg, deg/s, ...", 0.0, "sideslip polynomial in tdurp"),
         ("bnkpc", REAL, 4, "deg, deg/s, ...", 0.0, "bank angle polynomial in tdurp"),
+        (
+            "yawpc",
+            REAL,
+            4,
+            "deg, deg/s, ...",
+            0.0,
+            "iguid(1)=2: yaw polynomial in tdurp, the azimuth of the body x axis from north "
+            "toward east",
+        ),
+        (
+            "pitpc",
+            REAL,
+            4,
+            "deg, deg/s, ...",
+            0.0,
+            "iguid(1)=2: pitch polynomial in tdurp, the elevation of the body x axis above "
+            "the local horizontal",
+        ),
+        (
+            "rolpc",
+            REAL,
+            4,
+            "deg, deg/s, ...",
+            0.0,
+            "iguid(1)=2: roll polynomial in tdurp, about the body x axis (yaw, pitch, roll "
+            "in that order from the local north-east-down frame)",
+        ),
+    ],
+)
+
+#: Law parameters gpar(1..GPAR_SIZE) (equal to mplcli.engine.guidance.NPAR).
+GPAR_SIZE = 20
+
+_CLOSED_LOOP = _vars(
+    "Closed-loop guidance (flown inside the engine loop)",
+    [
+        (
+            "guidm",
+            INT,
+            1,
+            "-",
+            0,
+            "guidance law code (0: none, the deck's steering flies); an event that sets it "
+            "non-zero calls the law at once and then every 1/guidhz s; its commands (bank, "
+            "throttle, yaw, pitch, roll) replace those channels with constants until the "
+            "next cycle",
+        ),
+        (
+            "guidhz",
+            REAL,
+            1,
+            "Hz",
+            1.0,
+            "guidance rate (positive); the schedule starts at the event that sets guidm",
+        ),
+        ("gpar", REAL, GPAR_SIZE, "law's", 0.0, "guidance law parameters (see the law)"),
+        (
+            "navb",
+            REAL,
+            6,
+            "m, m/s",
+            0.0,
+            "navigation bias added to the state the law sees: north, east, down position "
+            "(m), then north, east, down velocity (m/s), in the local frame at the vehicle",
+        ),
+        (
+            "navs",
+            REAL,
+            6,
+            "m, m/s",
+            0.0,
+            "navigation white-noise sigma, same components as navb: a new Gaussian sample "
+            "per guidance cycle",
+        ),
+        (
+            "navsd",
+            INT,
+            1,
+            "-",
+            0,
+            "seed of the navigation noise (a counter-based generator: the same numbers on "
+            "any thread)",
+        ),
     ],
 )
 
@@ -484,6 +569,7 @@ def _build() -> Mapping[str, Var]:
         _ATMOSPHERE,
         _AERO,
         _GUIDANCE,
+        _CLOSED_LOOP,
         _VEHICLE,
         _PRINT,
         _OUTPUTS,

@@ -26,7 +26,7 @@ from numpy.typing import ArrayLike
 
 from mplcli import _jit
 from mplcli.deck.model import Deck
-from mplcli.engine import dynamics, frames, integrator, stepping
+from mplcli.engine import dynamics, frames, guidance, integrator, stepping
 from mplcli.engine import layout as L
 from mplcli.engine.integrator import NMISC, fly_many
 from mplcli.engine.program import KERNEL_ARRAYS, FlightProgram, compile_deck, format_key
@@ -69,12 +69,20 @@ def values_matrix(program: FlightProgram, params: Params | None = None,
 
 def _check(program: FlightProgram, values: np.ndarray) -> None:
     for col, key in enumerate(program.keys):
-        if key[1] == "dt":
+        if key[1] in ("dt", "guidhz"):
             bad = np.flatnonzero(~(values[:, col] > 0.0))
             if len(bad):
                 raise MplcliError(
                     f"{format_key(key)} must be positive "
-                    f"(trajectory {int(bad[0])} has {values[bad[0], col]!r})"
+                    f"(trajectory {int(bad[0])} has {float(values[bad[0], col])!r})"
+                )
+        if key[1] in ("guidm", "navsd"):
+            v = values[:, col]
+            bad = np.flatnonzero(~((v == np.round(v)) & (v >= 0.0) & (v < 2.0**53)))
+            if len(bad):
+                raise MplcliError(
+                    f"{format_key(key)} must be a non-negative integer "
+                    f"(trajectory {int(bad[0])} has {float(values[bad[0], col])!r})"
                 )
 
 
@@ -126,6 +134,7 @@ def _difference(a: FlightProgram, b: FlightProgram) -> str:
 KERNEL_MODULES = (
     integrator,
     stepping,
+    guidance,
     dynamics,
     frames,
     L,
@@ -207,6 +216,7 @@ def run_kernel(
     ev_row = np.zeros((n, n_ev), np.int64)
     final = np.zeros((n, L.NOUT))
     misc = np.zeros((n, NMISC))
+    gm = np.zeros((n, guidance.NG))
     arrays = [program.arrays[k] for k in KERNEL_ARRAYS]
     _fresh_caches()
     kernel: Any = fly_many
@@ -219,7 +229,7 @@ def run_kernel(
         lo, hi = lo_hi
         out: tuple[np.ndarray, np.ndarray] = kernel(
             *arrays, values[lo:hi], record, ev_state[lo:hi], ev_time[lo:hi], ev_row[lo:hi],
-            final[lo:hi], misc[lo:hi],
+            final[lo:hi], misc[lo:hi], gm[lo:hi],
         )  # fmt: skip
         return out
 
@@ -232,7 +242,9 @@ def run_kernel(
         offsets = np.zeros(n + 1, np.int64)
         for (lo, hi), (_, off) in zip(chunks, parts, strict=True):
             offsets[lo + 1 : hi + 1] = off[1:] + offsets[lo]
-    return BatchResult(program, values, records, offsets, final, ev_state, ev_time, ev_row, misc)
+    return BatchResult(
+        program, values, records, offsets, final, ev_state, ev_time, ev_row, misc, gm
+    )
 
 
 def fly_batch(

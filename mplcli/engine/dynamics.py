@@ -38,7 +38,7 @@ import math
 import numpy as np
 
 from mplcli._jit import hot, inline
-from mplcli.engine.frames import geodetic_trig, ned_basis, ned_from_trig
+from mplcli.engine.frames import body_to_ned, geodetic_trig, ned_basis, ned_from_trig
 from mplcli.engine.layout import (
     ATM_EXPONENTIAL,
     ATM_GLENN,
@@ -47,6 +47,9 @@ from mplcli.engine.layout import (
     CH_BANK,
     CH_BETA,
     CH_ETA,
+    CH_PITCH,
+    CH_ROLL,
+    CH_YAW,
     F_CHC,
     F_FRAME,
     F_G,
@@ -66,6 +69,7 @@ from mplcli.engine.layout import (
     H_YOFF,
     H_YVAR,
     LEVEL_FULL,
+    NCH,
     NH,
     NROLE,
     O_ALPHA,
@@ -131,6 +135,7 @@ from mplcli.engine.layout import (
     S_GO,
     S_HS,
     S_IENG,
+    S_IGUID1,
     S_ISPV,
     S_IWPF,
     S_LATREF,
@@ -155,6 +160,7 @@ from mplcli.engine.layout import (
     S_VWUM,
     S_VWVM,
     S_XI,
+    STEER_EULER,
     T_HDR,
     T_NVAR,
     T_SHARE,
@@ -356,7 +362,7 @@ def resolve_channels(f: np.ndarray) -> None:
     (``F_CHC``). A zero ``c1`` is left to :func:`channel` (the sign of the zero it returns
     depends on ``tau``).
     """
-    for ch in range(4):
+    for ch in range(NCH):
         k = F_G + 5 * ch
         c = F_CHC + 4 * ch
         v = f[k]
@@ -381,6 +387,16 @@ def channel(f: np.ndarray, ch: int, t: float) -> float:
     k = F_G + 5 * ch
     tau = t - f[k + 4]
     return f[k] + tau * (f[k + 1] + tau * (f[k + 2] + tau * f[k + 3]))
+
+
+@inline
+def channel_trig(f: np.ndarray, ch: int, t: float) -> tuple[float, float]:
+    """Cosine and sine of a steering channel's angle (degrees) at ``t``."""
+    c = F_CHC + 4 * ch
+    if f[c] != 0.0:
+        return f[c + 2], f[c + 3]
+    v = channel(f, ch, t) * DEG
+    return math.cos(v), math.sin(v)
 
 
 @hot
@@ -626,7 +642,22 @@ def derivs(
         thrust = tvac - f[F_TV + R_AE1T] * p
         if thrust < 0.0:
             thrust = 0.0
-        if thrust > 0.0:
+        if thrust > 0.0 and f[S_IGUID1] == STEER_EULER:
+            # relative Euler angles: the body attitude in the local NED frame
+            if ti[T_VARY + R_PI1T] == 0 and ti[T_VARY + R_YI1T] == 0:
+                tx_b = f[F_TDIR]
+                ty_b = f[F_TDIR + 1]
+                tz_b = f[F_TDIR + 2]
+            else:
+                tx_b, ty_b, tz_b = thrust_direction(f[F_TV + R_PI1T], f[F_TV + R_YI1T])
+            cy_, sy_ = channel_trig(f, CH_YAW, t)
+            cp_, sp_ = channel_trig(f, CH_PITCH, t)
+            cr_, sr_ = channel_trig(f, CH_ROLL, t)
+            tn, te, td = body_to_ned(cy_, sy_, cp_, sp_, cr_, sr_, tx_b, ty_b, tz_b)
+            fx += thrust * (tn * nx + te * ex + td * dx)
+            fy += thrust * (tn * ny + te * ey + td * dyy)
+            fz += thrust * (tn * nz + te * ez + td * dz)
+        elif thrust > 0.0:
             yw0, yw1, yw2 = cs * y00 + ss * z00, cs * y01 + ss * z01, cs * y02 + ss * z02
             if f[F_CHC + 4 * CH_ALPHA] != 0.0:
                 ca = f[F_CHC + 4 * CH_ALPHA + 2]

@@ -53,6 +53,21 @@ so the air-relative velocity in body axes is ``|v_air| (ca cb, sb, sa cb)``: pos
   ``d`` off the retro direction toward ``z_w``, and the bank angle turns that tilt about the
   velocity.
 
+**Relative Euler angles** (``iguid(1) = 2``, POST's relative Euler-angle steering). The
+body attitude is given relative to the local NED frame at the vehicle by ``yaw`` (psi:
+azimuth of ``x_b`` from north toward east), ``pitch`` (theta: elevation of ``x_b`` above the
+local horizontal) and ``roll`` (phi: about ``x_b``, positive turning ``y_b`` toward down),
+applied in that order (yaw about down, pitch about the new ``y``, roll about ``x_b``).
+In NED components (``c``, ``s``: cosine and sine):
+``x_b = (cth cps, cth sps, -sth)``,
+``y_b = (sph sth cps - cph sps, sph sth sps + cph cps, sph cth)``,
+``z_b = (cph sth cps + sph sps, cph sth sps - sph cps, cph cth)``.
+Engine 1's thrust is the gimbal direction above in these body axes; with ``pi1t = -90``
+(thrust along ``+z_b``), ``roll = 180`` and ``pitch = 0`` point it straight up. The
+aerodynamic forces keep the wind axes and the bank angle: this point-mass model's
+aerodynamics depend on the attitude only through the ``alpha``/``beta`` tables.
+:func:`euler_for_thrust` gives angles that point the thrust along a NED direction.
+
 **Down-range and cross-range** (``npc(12) = 2``). On a sphere of radius ``(re + rp) / 2``,
 the reference great circle passes through the initial position along the initial azimuth
 ``azvelr``. A point's along-track coordinate ``s`` is the arc from the initial position
@@ -178,3 +193,55 @@ def ned_from_trig(
 ) -> tuple[float, float, float, float, float, float, float, float, float]:
     """NED unit vectors (as :func:`ned_basis`) from the sines and cosines of lat and long."""
     return -sl * co, -sl * so, cl, -so, co, 0.0, -cl * co, -cl * so, -sl
+
+
+@hot
+def body_to_ned(
+    cy: float, sy: float, cp: float, sp: float, cr: float, sr: float,
+    bx: float, by: float, bz: float,
+) -> tuple[float, float, float]:  # fmt: skip
+    """NED components of the body-axes vector ``(bx, by, bz)``, the attitude given by the
+    cosines and sines of the relative Euler angles yaw, pitch and roll (module docstring)."""
+    n = cp * cy * bx + (sr * sp * cy - cr * sy) * by + (cr * sp * cy + sr * sy) * bz
+    e = cp * sy * bx + (sr * sp * sy + cr * cy) * by + (cr * sp * sy - sr * cy) * bz
+    d = -sp * bx + sr * cp * by + cr * cp * bz
+    return n, e, d
+
+
+@hot
+def euler_for_thrust(
+    un: float, ue: float, ud: float, pi1t_deg: float, yi1t_deg: float
+) -> tuple[float, float, float]:
+    """Relative Euler angles ``(yaw, pitch, roll)`` (degrees) that point engine 1's thrust
+    (gimbal angles ``pi1t``, ``yi1t``) along the NED direction ``(un, ue, ud)``.
+
+    The roll brings the thrust into the body's x-z plane on the ``+z_b`` side, the pitch
+    tilts it to the direction's elevation and the yaw turns it to its azimuth; ``pitch`` is
+    returned in [-90, 90] (yaw in [0, 360), roll in (-180, 180]). ``(un, ue, ud)`` need not
+    be a unit vector; a zero vector gives the angles for straight down.
+    """
+    deg = 180.0 / math.pi
+    norm = math.sqrt(un * un + ue * ue + ud * ud)
+    if norm > 0.0:
+        un, ue, ud = un / norm, ue / norm, ud / norm
+    else:
+        un, ue, ud = 0.0, 0.0, 1.0
+    pg = pi1t_deg / deg
+    yg = yi1t_deg / deg
+    bx = math.cos(pg) * math.cos(yg)
+    by = math.cos(pg) * math.sin(yg)
+    bz = -math.sin(pg)
+    r = math.sqrt(by * by + bz * bz)
+    roll = math.atan2(by, bz) if r > 0.0 else 0.0
+    h = math.sqrt(un * un + ue * ue)
+    yaw = math.atan2(ue, un) if h > 0.0 else 0.0
+    pitch = math.atan2(r, bx) - math.atan2(ud, h)
+    # wrap pitch into (-pi, pi], then fold it into [-pi/2, pi/2] (same attitude)
+    pitch = math.atan2(math.sin(pitch), math.cos(pitch))
+    if pitch > 0.5 * math.pi or pitch < -0.5 * math.pi:
+        pitch = (math.pi if pitch > 0.0 else -math.pi) - pitch
+        yaw += math.pi
+        roll += math.pi
+    yaw = yaw * deg % 360.0
+    roll = math.atan2(math.sin(roll), math.cos(roll)) * deg
+    return yaw, pitch * deg, roll

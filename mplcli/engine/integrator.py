@@ -46,6 +46,18 @@ instant fire one after another: the armed secondary first, then the primary.
 :data:`.layout.MAX_STEPS` steps). Altitude stops land on the crossing like events; when an
 event and a stop fall on the same instant the event fires first.
 
+**Closed-loop guidance** (``guidm`` not 0, see :mod:`.guidance`). An event that sets
+``guidm`` to a law code runs a guidance cycle at once (after its inputs apply) and
+starts the schedule ``t_k = t_event + k / guidhz``; steps are shortened to land on each
+``t_k`` like time events, and a cycle runs there (after any event due at that instant).
+Other events do not re-sync the schedule; an event that sets ``guidm = 0`` stops it. A
+cycle hands the law the navigated state (the true ``y[0:6]`` plus the navigation error
+``navb`` + ``navs`` x noise, north-east-down at the true position, rotated into the
+planet-fixed frame; the noise's draw for cycle ``n`` of the flight is a pure function of
+``(navsd, n, component)``), and each command the law flags becomes its steering channel's
+constant from that time (bank, throttle, yaw, pitch, roll). The law's memory ``gm`` and
+the count of cycles (``misc`` column ``guidance_cycles``) are returned.
+
 **Propellant.** While engine 1 burns and draws from the tanks (``iwpf(1) = 1``), the
 instant ``wprop`` reaches 0 is found like an event; the engine is then cut for the rest
 of the flight and a record is written.
@@ -60,6 +72,7 @@ from numba import njit
 
 from mplcli._jit import loop_options
 from mplcli.engine.dynamics import derivs, initial_state, range_frame, resolve_tables
+from mplcli.engine.guidance import NCMD
 from mplcli.engine.layout import (
     EV_FIRED,
     EV_NOT_REACHED,
@@ -84,6 +97,8 @@ from mplcli.engine.layout import (
     S_DIAMP1,
     S_DT,
     S_GO,
+    S_GUIDHZ,
+    S_GUIDM,
     S_IENG,
     S_IWPF,
     S_J2,
@@ -123,6 +138,7 @@ from mplcli.engine.stepping import (
     crossing,
     dp5,
     dp_error,
+    guidance_cycle,
     is_time,
     level_of,
     next_primary,
@@ -134,7 +150,7 @@ from mplcli.engine.stepping import (
 
 #: Columns of the per-trajectory ``misc`` output.
 MISC_NAMES = ("status", "steps", "rk4_calls", "cutoff_time", "lonref", "latrefgd", "altref",
-              "re", "rp")  # fmt: skip
+              "re", "rp", "guidance_cycles")  # fmt: skip
 NMISC = len(MISC_NAMES)
 
 # candidate kinds in the crossing search, in priority order
@@ -145,13 +161,14 @@ _K_SEC, _K_PRI, _K_CUT, _K_IMPACT, _K_ALTMIN, _K_ALTMAX = range(6)
 def fly_one(
     ev_kind, ev_crit, ev_vcol, ev_final, ev_number, ev_reset,
     asg_ptr, asg_slot, asg_op, asg_vcol, tas_ptr, tas_role, tas_tid, hdr, pool, s0,
-    values, record, ev_state, ev_time, ev_row, final, misc,
+    values, record, ev_state, ev_time, ev_row, final, misc, gm,
 ):  # fmt: skip
     """Fly one trajectory.
 
     Returns ``(records, n_records)``; fills ``ev_state``, ``ev_time``, ``ev_row`` (per
-    event), ``final`` (the outputs at the stop) and ``misc`` (:data:`MISC_NAMES`). The
-    structure arrays are those of :class:`.program.FlightProgram`; ``values`` is one row.
+    event), ``final`` (the outputs at the stop), ``misc`` (:data:`MISC_NAMES`) and ``gm``
+    (the guidance memory, :data:`.guidance.NG` floats). The structure arrays are those of
+    :class:`.program.FlightProgram`; ``values`` is one row.
     """
     n_ev = ev_kind.shape[0]
     f = np.zeros(NF)
@@ -169,6 +186,15 @@ def fly_one(
     k1new = np.zeros(NY)
     rec = np.empty((256 if record else 16, NOUT))
     nrec = 0
+    nav = np.zeros(6)
+    cmd = np.zeros(NCMD)
+    cmd_set = np.zeros(NCMD, np.int64)
+    for i in range(gm.shape[0]):
+        gm[i] = 0.0
+    ncycles = 0  # guidance cycles flown
+    g_t0 = 0.0  # the guidance schedule: t_g = g_t0 + g_k / guidhz
+    g_k = 0
+    t_g = math.inf
     for e in range(n_ev):
         ev_state[e] = EV_NOT_REACHED
         ev_time[e] = np.nan
@@ -196,6 +222,12 @@ def fly_one(
     reset_channels(f, ev_reset, 0, t)
     derivs(t, y, f, ti, pool, t_ev, evn, LEVEL_OUTPUTS, o, k1)
     range_frame(f, o)
+    if f[S_GUIDM] != 0.0:
+        guidance_cycle(t, y, f, o, gm, ncycles, nav, cmd, cmd_set)
+        ncycles += 1
+        g_t0 = t
+        g_k = 1
+        t_g = t + 1.0 / f[S_GUIDHZ]
     derivs(t, y, f, ti, pool, t_ev, evn, LEVEL_FULL, o, k1)
     ev_state[0] = EV_FIRED
     ev_time[0] = t
@@ -250,6 +282,20 @@ def fly_one(
             reset_channels(f, ev_reset, due, t)
             t_ev = t
             evn = ev_number[due]
+            sets_law = False
+            for k in range(asg_ptr[due], asg_ptr[due + 1]):
+                if asg_slot[k] == S_GUIDM:
+                    sets_law = True
+            if sets_law:
+                if f[S_GUIDM] != 0.0:
+                    derivs(t, y, f, ti, pool, t_ev, evn, LEVEL_OUTPUTS, o, k1)
+                    guidance_cycle(t, y, f, o, gm, ncycles, nav, cmd, cmd_set)
+                    ncycles += 1
+                    g_t0 = t
+                    g_k = 1
+                    t_g = t + 1.0 / f[S_GUIDHZ]
+                else:
+                    t_g = math.inf
             ev_state[due] = EV_FIRED
             ev_time[due] = t
             if ev_kind[due] == 0:
@@ -272,6 +318,14 @@ def fly_one(
                 break
         if status != ST_RUNNING:
             break
+        # --- a guidance cycle due now (o is valid at (t, y))
+        if f[S_GUIDM] != 0.0 and t >= t_g - 1e-9:
+            guidance_cycle(t, y, f, o, gm, ncycles, nav, cmd, cmd_set)
+            ncycles += 1
+            g_k += 1
+            t_g = g_t0 + g_k / f[S_GUIDHZ]
+            k1_ok = False
+            continue
         maxtim = f[S_MAXTIM]
         if t >= maxtim - 1e-12:
             status = ST_MAXTIM
@@ -324,6 +378,9 @@ def fly_one(
                 if tf - t < h:
                     h = tf - t
                     t_end = tf
+        if f[S_GUIDM] != 0.0 and t_g - t < h:
+            h = t_g - t
+            t_end = t_g
         if h < 0.0:
             h = 0.0
             t_end = t
@@ -481,6 +538,7 @@ def fly_one(
     misc[6] = f[S_ALTREF]
     misc[7] = f[S_RE]
     misc[8] = f[S_RP]
+    misc[9] = ncycles
     return rec, nrec
 
 
@@ -488,7 +546,7 @@ def fly_one(
 def fly_many(
     ev_kind, ev_crit, ev_vcol, ev_final, ev_number, ev_reset,
     asg_ptr, asg_slot, asg_op, asg_vcol, tas_ptr, tas_role, tas_tid, hdr, pool, s0,
-    values, record, ev_state, ev_time, ev_row, final, misc,
+    values, record, ev_state, ev_time, ev_row, final, misc, gm,
 ):  # fmt: skip
     """Fly every row of ``values``; returns ``(records, offsets)``: trajectory ``i``'s
     records are ``records[offsets[i]:offsets[i + 1]]``."""
@@ -500,7 +558,7 @@ def fly_many(
         rec, nrec = fly_one(
             ev_kind, ev_crit, ev_vcol, ev_final, ev_number, ev_reset,
             asg_ptr, asg_slot, asg_op, asg_vcol, tas_ptr, tas_role, tas_tid, hdr, pool, s0,
-            values[i], record, ev_state[i], ev_time[i], ev_row[i], final[i], misc[i],
+            values[i], record, ev_state[i], ev_time[i], ev_row[i], final[i], misc[i], gm[i],
         )  # fmt: skip
         if total + nrec > flat.shape[0]:
             cap = flat.shape[0]

@@ -75,6 +75,16 @@ SETTING_NAMES: tuple[str, ...] = (
     "cutoff", "needang", "nmax",
     # internal: the integration method (npc(2); 0 and 1: RK4) and its relative tolerance
     "npc2", "rtol",
+    # steering: iguid(1) (0 aero angles, 2 relative Euler angles) and the Euler channels
+    "iguid1",
+    "yawpc1", "yawpc2", "yawpc3", "yawpc4", "pitpc1", "pitpc2", "pitpc3", "pitpc4",
+    "rolpc1", "rolpc2", "rolpc3", "rolpc4",
+    # closed-loop guidance: the law, its rate and parameters; navigation errors (NED)
+    "guidm", "guidhz",
+    *(f"gpar{i}" for i in range(1, 21)),
+    *(f"navb{i}" for i in range(1, 7)),
+    *(f"navs{i}" for i in range(1, 7)),
+    "navsd",
 )  # fmt: skip
 S: dict[str, int] = {name: i for i, name in enumerate(SETTING_NAMES)}
 NS = len(SETTING_NAMES)
@@ -103,14 +113,29 @@ S_ALPPC, S_BETPC, S_BNKPC, S_ETAPC = S["alppc1"], S["betpc1"], S["bnkpc1"], S["e
 S_CUTOFF, S_NEEDANG, S_PARRHO = S["cutoff"], S["needang"], S["parrho"]
 S_NMAX = S["nmax"]  # internal: highest zonal degree with a non-zero J (1: point mass)
 S_NPC2, S_RTOL = S["npc2"], S["rtol"]
+S_IGUID1 = S["iguid1"]  # steering mode: 0 aero angles, 2 relative Euler angles
+S_YAWPC, S_PITPC, S_ROLPC = S["yawpc1"], S["pitpc1"], S["rolpc1"]
+S_GUIDM, S_GUIDHZ, S_NAVSD = S["guidm"], S["guidhz"], S["navsd"]
+#: Law parameters gpar(1..NPAR_G) are consecutive from S_GPAR (NPAR_G equals
+#: :data:`.guidance.NPAR`; the integrator checks it).
+S_GPAR = S["gpar1"]
+NPAR_G = 20
+#: Navigation bias navb(1..6) and white-noise sigma navs(1..6): north, east, down position
+#: (m), then north, east, down velocity (m/s).
+S_NAVB, S_NAVS = S["navb1"], S["navs1"]
+#: iguid(1) codes: steering by aerodynamic angles, or by POST's relative Euler angles.
+STEER_AERO, STEER_EULER = 0, 2
 #: npc(2) codes: the integration method and, for the error-controlled ones, the relative
 #: tolerance per step (see :mod:`.integrator`).
 INTEGRATORS = {0: ("rk4", 0.0), 1: ("rk4", 0.0), 2: ("dp54", 1e-9), 3: ("dp54", 1e-8)}
 
 #: The first slot of each steering channel's four coefficients, in channel order.
-CHANNEL_SLOTS = (S_ALPPC, S_BETPC, S_BNKPC, S_ETAPC)
-CH_ALPHA, CH_BETA, CH_BANK, CH_ETA = range(4)
-NCH = 4
+CHANNEL_SLOTS = (S_ALPPC, S_BETPC, S_BNKPC, S_ETAPC, S_YAWPC, S_PITPC, S_ROLPC)
+CH_ALPHA, CH_BETA, CH_BANK, CH_ETA, CH_YAW, CH_PITCH, CH_ROLL = range(7)
+NCH = 7
+#: Per channel, the iguid flag that re-sets (1) or carries over (0) its polynomial at an
+#: event (-1: none; the throttle is re-set whenever an event sets an etapc coefficient).
+CHANNEL_FLAGS = (6, 7, 8, -1, 9, 10, 11)
 
 # atmosphere model codes (settings slot "atmos")
 ATM_NONE, ATM_TABLES, ATM_GLENN, ATM_EXPONENTIAL = range(4)

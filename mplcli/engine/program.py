@@ -14,13 +14,18 @@ Batch mode flies one structure with many value rows. Decks that differ only in n
 compile to the same structure (:attr:`FlightProgram.structure_digest`).
 
 **Steering channels** (``alpha``, ``beta``, ``bnkang``: ``alppc``, ``betpc``, ``bnkpc``;
-throttle ``eta``: ``etapc``). Coefficients persist from event to event like every input.
-At each event a channel is *re-set* (its polynomial restarts in ``tdurp`` from this event
-with the coefficients now held) when the event sets its flag ``iguid(6)``, ``iguid(7)`` or
-``iguid(8)`` to 1, or sets any of its coefficients without setting the flag to 0.
-Otherwise the channel is *carried over*: the same polynomial keeps running on its old time
-origin, so the angle is continuous. The throttle has no flag: it is re-set when an event
-sets an ``etapc`` coefficient.
+throttle ``eta``: ``etapc``; the relative Euler angles yaw, pitch, roll of ``iguid(1) = 2``:
+``yawpc``, ``pitpc``, ``rolpc``). Coefficients persist from event to event like every
+input. At each event a channel is *re-set* (its polynomial restarts in ``tdurp`` from this
+event with the coefficients now held) when the event sets its flag to 1 (``iguid(6)``,
+``iguid(7)``, ``iguid(8)`` for alpha, beta, bank; ``iguid(9)``, ``iguid(10)``,
+``iguid(11)`` for yaw, pitch, roll), or sets any of its coefficients without setting the
+flag to 0. Otherwise the channel is *carried over*: the same polynomial keeps running on
+its old time origin, so the angle is continuous. The throttle has no flag: it is re-set
+when an event sets an ``etapc`` coefficient. ``iguid(1)`` (0: aero angles, 2: Euler
+angles) may change at any event; it selects how engine 1's thrust is pointed (see
+:mod:`.frames`). A closed-loop guidance law (``guidm``, see :mod:`.guidance`) overrides
+the channels it commands with constants at each guidance cycle.
 
 **Tables** are interpolated linearly and extrapolated linearly past their ends whatever
 their flag fields (the ``1, 1, 1`` after the counts) say. An atmosphere table's independent
@@ -50,10 +55,14 @@ _FIRST_ONLY_SCALARS = {
     "time", "xi", "yi", "zi", "vxi", "vyi", "vzi", "gasr", "gasgam", "atmrho0", "atmhs",
     "atmtem",
 }  # fmt: skip
-_PHASE_SCALARS = {"dt", "pinc", "maxtim", "altmin", "altmax", "sref", "parrho"}
+_PHASE_SCALARS = {"dt", "pinc", "maxtim", "altmin", "altmax", "sref", "parrho", "guidm",
+                  "guidhz", "navsd"}  # fmt: skip
+#: Guidance arrays: name -> (first settings slot, size).
+_GUIDANCE_ARRAYS = {"gpar": (L.S_GPAR, L.NPAR_G), "navb": (L.S_NAVB, 6), "navs": (L.S_NAVS, 6)}
 _STATE_OPS = {"wgtsg": L.OP_SET_WEIGHT, "wjett": L.OP_SUB_WEIGHT, "wpropi": L.OP_SET_WPROP}
 _MULTIPLIERS = {"vwum", "vwvm", "cdm", "clm", "denkm"}
-_COEFFS = {"alppc": L.CH_ALPHA, "betpc": L.CH_BETA, "bnkpc": L.CH_BANK, "etapc": L.CH_ETA}
+_COEFFS = {"alppc": L.CH_ALPHA, "betpc": L.CH_BETA, "bnkpc": L.CH_BANK, "etapc": L.CH_ETA,
+           "yawpc": L.CH_YAW, "pitpc": L.CH_PITCH, "rolpc": L.CH_ROLL}  # fmt: skip
 #: Inputs accepted for compatibility with POST decks but not used by the engine.
 INFORMATIONAL = frozenset(
     {"title", "ioflag", "ipro", "maxitr", "opt", "srchm", "dltmax", "dltmin", "kstpmx",
@@ -184,6 +193,8 @@ class _Compiler:
         self.npc5: int = 0
         self.npc6: int = 0
         self.npc2: int = 1
+        # iguid(1) becomes a setting only in decks that steer by Euler angles somewhere
+        self.euler = any(_iguid1(ev) == L.STEER_EULER for ev in deck.events)
 
     def fail(self, event: Event, message: str) -> MplcliError:
         where = f"{self.deck.path}: event {event.label}"
@@ -243,9 +254,21 @@ class _Compiler:
         if name == "npc":
             return self.npc(ev, first, int(index or 1), v)
         if name == "iguid":
-            if index == 1 and v != 0:
-                raise self.fail(ev, f"iguid(1) = {v}: only aero-angle guidance (0) is supported")
+            if index == 1 and v not in (L.STEER_AERO, L.STEER_EULER):
+                raise self.fail(
+                    ev,
+                    f"iguid(1) = {v}: expected 0 (aero-angle steering) or 2 (relative "
+                    "Euler angles yawpc, pitpc, rolpc)",
+                )
+            if index == 1 and self.euler:
+                return L.S_IGUID1, L.OP_SET
             return None
+        if name in _GUIDANCE_ARRAYS:
+            first_slot, size = _GUIDANCE_ARRAYS[name]
+            k = int(index or 1)
+            if not 1 <= k <= size:
+                raise self.fail(ev, f"{name}({k}): the index must be 1..{size}")
+            return first_slot + k - 1, L.OP_SET
         if name in ("diamp", "parif", "drgpk", "iengmf", "iwpf", "ispv", "iwdf"):
             return self.per_engine(ev, name, int(index or 1), v)
         self.ignored.add(name if index is None else f"{name}({index})")
@@ -481,6 +504,11 @@ KERNEL_ARRAYS = (
 )  # fmt: skip
 
 
+def _iguid1(ev: Event) -> object:
+    iguid = ev.inputs.get("iguid", {})
+    return iguid.get(1) if isinstance(iguid, Mapping) else iguid
+
+
 def _resets(ev: Event) -> list[int]:
     """Per channel, 1 if ``ev`` re-sets the steering polynomial (see the module docstring)."""
     iguid = ev.inputs.get("iguid", {})
@@ -488,7 +516,8 @@ def _resets(ev: Event) -> list[int]:
     out = [0] * L.NCH
     for name, ch in _COEFFS.items():
         coef_set = name in ev.inputs
-        flag = None if ch == L.CH_ETA else flags.get(6 + ch)
+        slot = L.CHANNEL_FLAGS[ch]
+        flag = None if slot < 0 else flags.get(slot)
         if flag == 1:
             out[ch] = 1
         elif flag == 0:

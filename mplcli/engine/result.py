@@ -3,13 +3,14 @@
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from types import MappingProxyType
 from typing import TYPE_CHECKING
 
 import numpy as np
 
 from mplcli.engine import layout as L
+from mplcli.engine.guidance import NG
 from mplcli.engine.integrator import MISC_NAMES
 from mplcli.engine.program import FlightProgram
 from mplcli.environment.geodesy import distance_m
@@ -91,6 +92,10 @@ class Trajectory:
     planet: tuple[float, float]
     deck_path: str
     deck_sha256: str
+    #: The guidance memory the law left (:data:`.guidance.NG` floats; zeros without a law).
+    guidance: np.ndarray = field(default_factory=lambda: np.zeros(NG))
+    #: Closed-loop guidance cycles flown.
+    guidance_cycles: int = 0
 
     @property
     def ok(self) -> bool:
@@ -142,8 +147,10 @@ class BatchResult:
 
     ``status`` holds the status codes (:data:`.layout.STATUS_NAMES`), ``final`` the outputs
     at the stop ``(n, NOUT)``, ``event_state`` / ``event_time`` / ``event_row`` per event,
-    ``misc`` the kernel's counters (:data:`.integrator.MISC_NAMES`). Records of trajectory
-    ``i`` are ``records[offsets[i]:offsets[i + 1]]``.
+    ``misc`` the kernel's counters (:data:`.integrator.MISC_NAMES`), ``guidance`` the
+    closed-loop guidance memory ``(n, NG)`` each trajectory's law left (zeros without a
+    law; see :mod:`.guidance`). Records of trajectory ``i`` are
+    ``records[offsets[i]:offsets[i + 1]]``.
     """
 
     program: FlightProgram
@@ -155,6 +162,16 @@ class BatchResult:
     event_time: np.ndarray
     event_row: np.ndarray
     misc: np.ndarray
+    guidance: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        if self.guidance is None:
+            object.__setattr__(self, "guidance", np.zeros((len(self.final), NG)))
+
+    @property
+    def guidance_cycles(self) -> np.ndarray:
+        """Closed-loop guidance cycles flown per trajectory."""
+        return self.misc[:, _M["guidance_cycles"]].astype(np.int64)
 
     def __len__(self) -> int:
         return int(self.final.shape[0])
@@ -231,4 +248,6 @@ class BatchResult:
             planet=(float(m[_M["re"]]), float(m[_M["rp"]])),
             deck_path=self.program.deck_path,
             deck_sha256=self.program.deck_sha256,
+            guidance=np.array(self.guidance[i]) if self.guidance is not None else np.zeros(NG),
+            guidance_cycles=int(m[_M["guidance_cycles"]]),
         )

@@ -1,4 +1,5 @@
-"""Step-level helpers of the flight loop: one RK4 step, criteria, crossings, event inputs.
+"""Step-level helpers of the flight loop: one RK4 step, criteria, crossings, event inputs,
+and one closed-loop guidance cycle with its navigation noise.
 
 All are numba-compiled and allocation-free except :func:`push` (which grows the record
 buffer); :mod:`.integrator` strings them into the flight loop.
@@ -6,12 +7,21 @@ buffer); :mod:`.integrator` strings them into the flight loop.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numba import njit
 
 from mplcli._jit import hot, loop_options
 from mplcli.engine.dynamics import derivs, resolve_channels
+from mplcli.engine.frames import geodetic_trig, ned_from_trig
+from mplcli.engine.guidance import C_BANK, C_ETA, C_PITCH, C_ROLL, C_YAW, NCMD, NPAR, guide
 from mplcli.engine.layout import (
+    CH_BANK,
+    CH_ETA,
+    CH_PITCH,
+    CH_ROLL,
+    CH_YAW,
     CHANNEL_SLOTS,
     F_G,
     LEVEL_FULL,
@@ -19,6 +29,7 @@ from mplcli.engine.layout import (
     LEVEL_STAGE,
     NCH,
     NOUT,
+    NPAR_G,
     NY,
     O_AZVELR,
     O_CROSSRANGE,
@@ -36,6 +47,13 @@ from mplcli.engine.layout import (
     OP_SUB_WEIGHT,
     S_CUTOFF,
     S_GO,
+    S_GPAR,
+    S_GUIDM,
+    S_NAVB,
+    S_NAVS,
+    S_NAVSD,
+    S_RE,
+    S_RP,
     Y_DIAMP,
     Y_MASS,
     Y_WPROP,
@@ -246,3 +264,100 @@ def reset_channels(f, ev_reset, e, t):
                 f[F_G + 5 * ch + j] = f[CHANNEL_SLOTS[ch] + j]
             f[F_G + 5 * ch + 4] = t
     resolve_channels(f)
+
+
+if NPAR != NPAR_G:  # pragma: no cover - a guard on the two modules' constants
+    raise ImportError(f"guidance.NPAR = {NPAR} but layout.NPAR_G = {NPAR_G}")
+
+_GOLDEN = np.uint64(0x9E3779B97F4A7C15)
+_MIX1 = np.uint64(0xBF58476D1CE4E5B9)
+_MIX2 = np.uint64(0x94D049BB133111EB)
+
+
+@hot
+def splitmix64(x: np.uint64) -> np.uint64:
+    """The splitmix64 finalizer of ``x + golden``: a bijective 64-bit hash."""
+    z = x + _GOLDEN
+    z = (z ^ (z >> np.uint64(30))) * _MIX1
+    z = (z ^ (z >> np.uint64(27))) * _MIX2
+    return z ^ (z >> np.uint64(31))
+
+
+@hot
+def unit_uniform(seed: int, k: int, j: int) -> float:
+    """A uniform number in (0, 1), a pure function of ``(seed, k, j)``: 53 bits of
+    ``splitmix64(splitmix64(splitmix64(seed) + k) + j)`` (counter-based, no state)."""
+    h = splitmix64(np.uint64(seed))
+    h = splitmix64(h + np.uint64(k))
+    h = splitmix64(h + np.uint64(j))
+    return (float(h >> np.uint64(11)) + 0.5) * (1.0 / 9007199254740992.0)
+
+
+@hot
+def unit_normal(seed: int, k: int, j: int) -> float:
+    """A standard normal number, a pure function of ``(seed, k, j)`` (Box-Muller on the
+    uniforms of streams ``2 j`` and ``2 j + 1``): draw ``j`` of cycle ``k``."""
+    u1 = unit_uniform(seed, k, 2 * j)
+    u2 = unit_uniform(seed, k, 2 * j + 1)
+    return math.sqrt(-2.0 * math.log(u1)) * math.cos(2.0 * math.pi * u2)
+
+
+@hot
+def navigated(y, f, k, nav):
+    """The state the guidance sees at cycle ``k``: ``y[0:6]`` plus the navigation error
+    (bias ``navb`` plus ``navs`` times draw ``k`` of the noise, north-east-down at the
+    true position) rotated into the planet-fixed frame, into ``nav``."""
+    sl, cl, so, co, _ = geodetic_trig(y[0], y[1], y[2], f[S_RE], f[S_RP])
+    nx, ny, nz, ex, ey, ez, dx, dy, dz = ned_from_trig(sl, cl, so, co)
+    seed = int(f[S_NAVSD])
+    for part in range(2):
+        en = f[S_NAVB + 3 * part]
+        ee = f[S_NAVB + 3 * part + 1]
+        ed = f[S_NAVB + 3 * part + 2]
+        s_n = f[S_NAVS + 3 * part]
+        s_e = f[S_NAVS + 3 * part + 1]
+        s_d = f[S_NAVS + 3 * part + 2]
+        if s_n != 0.0:
+            en += s_n * unit_normal(seed, k, 3 * part)
+        if s_e != 0.0:
+            ee += s_e * unit_normal(seed, k, 3 * part + 1)
+        if s_d != 0.0:
+            ed += s_d * unit_normal(seed, k, 3 * part + 2)
+        b = 3 * part
+        nav[b] = y[b] + (en * nx + ee * ex + ed * dx)
+        nav[b + 1] = y[b + 1] + (en * ny + ee * ey + ed * dy)
+        nav[b + 2] = y[b + 2] + (en * nz + ee * ez + ed * dz)
+
+
+@hot
+def guidance_cycle(t, y, f, o, gm, k, nav, cmd, cmd_set):
+    """Guidance cycle ``k`` (counted over the flight) at ``t``: the law ``guidm`` sees the
+    navigated state; each command it flags becomes its channel's constant from ``t``."""
+    navigated(y, f, k, nav)
+    for c in range(NCMD):
+        cmd[c] = 0.0
+        cmd_set[c] = 0
+    guide(int(f[S_GUIDM]), t, nav, o, f, f[S_GPAR : S_GPAR + NPAR_G], gm, cmd, cmd_set)
+    changed = False
+    for c in range(NCMD):
+        if cmd_set[c] != 0:
+            ch = CH_BANK
+            if c == C_ETA:
+                ch = CH_ETA
+            elif c == C_YAW:
+                ch = CH_YAW
+            elif c == C_PITCH:
+                ch = CH_PITCH
+            elif c == C_ROLL:
+                ch = CH_ROLL
+            elif c != C_BANK:
+                continue
+            base = F_G + 5 * ch
+            f[base] = cmd[c]
+            f[base + 1] = 0.0
+            f[base + 2] = 0.0
+            f[base + 3] = 0.0
+            f[base + 4] = t
+            changed = True
+    if changed:
+        resolve_channels(f)
