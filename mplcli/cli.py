@@ -42,6 +42,8 @@ SECTIONS: tuple[tuple[str, tuple[tuple[str, str, str], ...]], ...] = (
          "Tell which of a campaign's missed states can land on the target at all."),
         ("report", "mplcli.commands.report:report",
          "Print a campaign's Table 3, statistics and worst states, and draw its plots."),
+        ("closed-loop", "mplcli.commands.closed_loop:closed_loop",
+         "Fly handoff states through dispersed descents, open or closed loop, and compare."),
     )),
     ("Generators", (
         ("train-ann", "mplcli.commands.train_ann:train_ann",

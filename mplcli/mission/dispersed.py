@@ -18,10 +18,16 @@ inputs the deck language already has, with no engine change:
   force there: full before the engine burns) and every ``wjett`` ``k wjett``;
 - **thrust**: every ``tvc1t`` table, times the multiplier.
 
+- **navigation** (what a closed-loop guidance law sees,
+  :class:`~mplcli.environment.dispersed.NavigationErrors`): on the first event,
+  ``navb(1..6)`` the case's bias, ``navs(1..6)`` its white-noise sigma (north, east, down
+  position in m, then velocity in m/s) and ``navsd`` the seed of the engine's noise, an
+  integer drawn from the case's own ``navigation_noise`` stream (:func:`navigation_seed`).
+  The open loop never reads them; the guidance laws see the true state plus these errors.
+
 The grid tables carry two extra breakpoints 1 m past the grid's ends, so past them the
 table continues the deck's mean (linearly, as the engine extrapolates) plus the
-perturbation's end value. Navigation errors are not flown: they are what a closed-loop
-guidance would see (:class:`~mplcli.environment.dispersed.NavigationErrors`).
+perturbation's end value.
 
 The edits of case ``k`` are ``--set`` overrides (:meth:`DispersedDeck.overrides`), so
 ``mplcli run DECK --set ...`` re-flies it alone (:func:`case_command`). :func:`fly_cases`
@@ -59,6 +65,7 @@ from mplcli.environment.dispersed import (
     DescentDispersions,
     parse_descent_dispersions,
 )
+from mplcli.environment.dispersed.models import case_generator
 from mplcli.errors import MplcliError
 
 Array = NDArray[np.float64]
@@ -67,6 +74,26 @@ DEFAULT_CONFIG_NAME = "descent_dispersions.toml"
 PROFILE_TABLES = {"denkt": 1.0, "vwut": 0.0, "vwvt": 0.0}
 #: Extra breakpoints past the grid's ends (m): the perturbation stays constant past them.
 END_MARGIN_M = 1.0
+#: The navigation inputs of the engine (bias, noise sigma: north, east, down, then the
+#: velocity's; the noise seed).
+NAV_BIAS, NAV_SIGMA, NAV_SEED = "navb", "navs", "navsd"
+#: ``navsd`` is drawn in ``1 .. NAV_SEED_MAX`` (an integer a double holds exactly).
+NAV_SEED_MAX = 2**31 - 1
+
+
+def navigation_seed(case: DescentCase) -> int:
+    """The engine's navigation-noise seed of ``case``: the first draw of its own
+    ``navigation_noise`` stream; 0 (the seed does not matter) for a case without noise,
+    the nominal case among them."""
+    if case.index < 0 or not np.any(case.navigation.noise_sigma):
+        return 0
+    rng = case_generator(case.seed, case.index, "navigation_noise")
+    return int(rng.integers(1, NAV_SEED_MAX, endpoint=True))
+
+
+def _flies_navigation() -> bool:
+    """Whether the deck language has the navigation inputs (the engine reads them)."""
+    return all(name in VARIABLES for name in (NAV_BIAS, NAV_SIGMA, NAV_SEED))
 
 
 def default_config_text() -> str:
@@ -83,7 +110,12 @@ def load_descent_dispersions(path: str | Path | None = None) -> DescentDispersio
     p = Path(path)
     if not p.is_file():
         raise MplcliError(f"{p}: config file not found")
-    return parse_descent_dispersions(p.read_text(encoding="utf-8"), str(p))
+    try:
+        text = p.read_text(encoding="utf-8")
+    except UnicodeDecodeError as exc:
+        raise MplcliError(f"{p}: expected a TOML text file, found bytes that are not "
+                          f"UTF-8 text (at byte {exc.start})") from None  # fmt: skip
+    return parse_descent_dispersions(text, str(p))
 
 
 @dataclass(frozen=True)
@@ -100,6 +132,12 @@ class CaseEdits:
         out = dict(self.inputs)
         out.update({(ev, name, None): v for (ev, name), v in self.multipliers.items()})
         return out
+
+
+def _typed(name: str, value: float) -> float | int:
+    """``value`` as the deck variable ``name`` takes it (an integer for an integer input)."""
+    var = VARIABLES.get(name)
+    return int(value) if var is not None and var.type == "int" else value
 
 
 def _label(number: float) -> str:
@@ -304,6 +342,13 @@ class DispersedDeck:
             inputs[(ev, "wgtsg", None)] = w if v.mass == 1.0 else p + v.mass * (w - p)
         for ev, w in plan.jettisons:
             inputs[(ev, "wjett", None)] = v.mass * w
+        if _flies_navigation():
+            first = self.deck.events[0].number
+            nav = c.navigation
+            for i in range(6):
+                inputs[(first, NAV_BIAS, i + 1)] = float(nav.bias[i])
+                inputs[(first, NAV_SIGMA, i + 1)] = float(nav.noise_sigma[i])
+            inputs[(first, NAV_SEED, None)] = float(navigation_seed(c))
         multipliers = {
             (ev, name): value * (v.parafoil_cd if name == "cdm" else v.parafoil_cl)
             if scaled else value
@@ -319,7 +364,8 @@ class DispersedDeck:
     def overrides(self, case: DescentCase | int) -> list[str]:
         """``case`` as ``--set`` overrides: ``mplcli run DECK --set ...`` flies it alone."""
         edits = self.edits(case)
-        out = [f"{format_key(key)}={format_scalar(value)}" for key, value in edits.inputs.items()]
+        out = [f"{format_key(key)}={format_scalar(_typed(key[1], value))}"
+               for key, value in edits.inputs.items()]  # fmt: skip
         out += [f"{name}@{_label(ev)}={format_scalar(value)}"
                 for (ev, name), value in edits.multipliers.items()]  # fmt: skip
         out += [f"table@{_label(ev)}={table_text(t)}" for (ev, _), t in edits.tables.items()]
@@ -479,6 +525,7 @@ def _concat(program: FlightProgram, values: Array, parts: Sequence[BatchResult])
         event_time=np.concatenate([p.event_time for p in parts]),
         event_row=np.concatenate([p.event_row for p in parts]),
         misc=np.concatenate([p.misc for p in parts]),
+        guidance=np.concatenate([np.asarray(p.guidance) for p in parts]),
     )  # fmt: skip
 
 

@@ -16,7 +16,13 @@ from mplcli.deck import load_deck, with_overrides
 from mplcli.engine import compile_deck, fly
 from mplcli.engine import layout as L
 from mplcli.errors import MplcliError
-from mplcli.mission.dispersed import _table_at, disperse, fly_cases
+from mplcli.mission.dispersed import (
+    NAV_SEED_MAX,
+    _table_at,
+    disperse,
+    fly_cases,
+    navigation_seed,
+)
 
 MPL = Path(__file__).resolve().parents[2] / "decks" / "mpl.inp"
 CASES = range(6)
@@ -125,3 +131,45 @@ def test_controls_fly_with_the_dispersions_and_may_not_override_them(dispersed):
         assert flown.final[row, L.O_LONG] == alone["long"]
     with pytest.raises(MplcliError, match="which the dispersions set per case"):
         fly_cases(dispersed, [1], params={"drgpk(1)": 1.0})
+
+
+def test_each_case_carries_its_navigation_errors_into_the_engine_inputs(deck, dispersed, batch):
+    first = deck.events[0].number
+    program = batch.program
+    seeds = []
+    for row, k in enumerate(CASES):
+        nav = dispersed.dispersions.case(k).navigation
+        values = batch.values[row]
+        bias = [values[program.column_of((first, "navb", i))] for i in range(1, 7)]
+        sigma = [values[program.column_of((first, "navs", i))] for i in range(1, 7)]
+        assert np.array_equal(bias, nav.bias) and np.array_equal(sigma, nav.noise_sigma)
+        seed = values[program.column_of((first, "navsd", None))]
+        assert seed == navigation_seed(dispersed.dispersions.case(k)) and seed >= 1
+        seeds.append(seed)
+    assert len(set(seeds)) == len(CASES)  # each case its own noise
+    # drawn from the case's own stream: the same whatever else is drawn, and re-flyable
+    again = disperse(deck).dispersions.case(CASES[-1])
+    assert navigation_seed(again) == seeds[-1]
+    sets = dispersed.overrides(CASES[-1])
+    assert f"navsd@{first:g}={int(seeds[-1])}" in sets
+    assert navigation_seed(dispersed.dispersions.nominal_case()) == 0
+
+
+def test_the_navigation_seed_is_uniform_over_its_range(dispersed):
+    draws = np.array([navigation_seed(dispersed.dispersions.case(k)) for k in range(400)])
+    assert draws.min() >= 1 and draws.max() <= NAV_SEED_MAX
+    # a uniform draw: the mean within 4 standard errors of the middle
+    mean, se = (1 + NAV_SEED_MAX) / 2, NAV_SEED_MAX / np.sqrt(12 * len(draws))
+    assert abs(draws.mean() - mean) < 4 * se
+
+
+def test_a_case_without_navigation_noise_has_no_noise_seed(deck):
+    from mplcli.environment.dispersed import DescentDispersions, NavigationDispersion
+
+    still = NavigationDispersion((1.0, 1.0, 1.0), (0.1, 0.1, 0.1), (0.0,) * 3, (0.0,) * 3)
+    quiet = disperse(deck, DescentDispersions(navigation=still))
+    case = quiet.dispersions.case(2)
+    assert navigation_seed(case) == 0
+    first = deck.events[0].number
+    assert quiet.edits(case).inputs[(first, "navsd", None)] == 0.0
+    assert quiet.edits(case).inputs[(first, "navb", 1)] == case.navigation.bias[0] != 0.0

@@ -22,10 +22,10 @@ from tests.fixtures.cli import run
 
 #: Commands that write files (their output path is -o/--output).
 WRITES = {"render", "run", "dispersions", "reduce", "optimize", "continuation", "train-ann",
-          "evaluate-ann", "validation", "scenarios", "bench warm-start"}  # fmt: skip
+          "evaluate-ann", "validation", "scenarios", "bench warm-start", "closed-loop"}  # fmt: skip
 #: Commands that show progress (a bar or progress lines): --quiet turns it off.
 PROGRESS = {"dispersions", "optimize", "continuation", "reach", "train-ann", "evaluate-ann",
-            "validation", "scenarios", "bench warm-start", "pso"}  # fmt: skip
+            "validation", "scenarios", "bench warm-start", "pso", "closed-loop"}  # fmt: skip
 #: The old spellings, each with the one that replaced it.
 OLD = {"--out": "--output", "--no-progress": "--quiet", "--n": "-n"}
 #: The old spellings each command had: existing scripts keep running.
@@ -141,8 +141,8 @@ def test_top_help_groups_commands_in_pipeline_order_with_whole_sentences() -> No
             listed[-1] = (listed[-1][0], f"{listed[-1][1]} {line.strip()}")
     names = [n for n, _ in listed if n in COMMANDS]
     assert names == ["check", "render", "run", "dispersions", "reduce", "optimize",
-                     "continuation", "reach", "report", "train-ann", "evaluate-ann",
-                     "scenarios", "validation", "pso", "bench"]  # fmt: skip
+                     "continuation", "reach", "report", "closed-loop", "train-ann",
+                     "evaluate-ann", "scenarios", "validation", "pso", "bench"]  # fmt: skip
     for name, summary in listed:
         if name in COMMANDS:
             assert summary[:1].isupper() and summary.endswith("."), (name, summary)

@@ -15,9 +15,20 @@ from mplcli.deck.model import Table
 from mplcli.engine import compile_deck
 from mplcli.engine.api import values_matrix
 from mplcli.engine.program import KERNEL_ARRAYS
-from mplcli.environment.dispersed import DescentDispersions, VehicleDispersion, WindDispersion
+from mplcli.environment.dispersed import (
+    DescentDispersions,
+    NavigationDispersion,
+    VehicleDispersion,
+    WindDispersion,
+)
 from mplcli.errors import MplcliError
-from mplcli.mission.dispersed import _table_at, case_command, disperse, table_text
+from mplcli.mission.dispersed import (
+    _table_at,
+    case_command,
+    disperse,
+    navigation_seed,
+    table_text,
+)
 
 MPL = Path(__file__).resolve().parents[2] / "decks" / "mpl.inp"
 
@@ -92,6 +103,9 @@ def test_each_model_goes_where_the_mpl_deck_flies_it(deck, dispersed):
         (1.0, "wgtsg", None): 372.0 + v.mass * (2176.811 - 372.0),
         (22.0, "wgtsg", None): 372.0 + v.mass * (1937.297 - 372.0),
         (250.0, "wjett", None): v.mass * 276.702,
+        **{(1.0, "navb", i + 1): float(case.navigation.bias[i]) for i in range(6)},
+        **{(1.0, "navs", i + 1): float(case.navigation.noise_sigma[i]) for i in range(6)},
+        (1.0, "navsd", None): float(navigation_seed(case)),
     }
     assert edits.multipliers == {
         (25.0, "cdm"): v.parafoil_cd, (250.0, "cdm"): 1.0,
@@ -165,6 +179,7 @@ def test_zero_sigmas_give_the_nominal_deck(deck, dispersed):
         wind=WindDispersion(sigma_base_mps=0.0, sigma_per_km_mps=0.0, sigma_near_surface_mps=0.0,
                             gust_sigma_mps=0.0),
         vehicle=VehicleDispersion(0.0, 0.0, 0.0, 0.0, 0.0),
+        navigation=NavigationDispersion((0.0,) * 3, (0.0,) * 3, (0.0,) * 3, (0.0,) * 3),
     )  # fmt: skip
     calm = disperse(deck, quiet)
     nominal = compile_deck(calm.case_deck(calm.dispersions.nominal_case()))
@@ -177,7 +192,7 @@ def test_zero_sigmas_give_the_nominal_deck(deck, dispersed):
 def test_the_command_that_reflies_a_case(dispersed):
     command = case_command("decks/mpl.inp", dispersed, 2)
     assert command.startswith("mplcli run decks/mpl.inp --set ")
-    assert command.count("--set ") == len(dispersed.overrides(2)) == 12
+    assert command.count("--set ") == len(dispersed.overrides(2)) == 25
     assert "'table@1='\"'\"'denkt'\"'\"', 1, " in command  # quoted for the shell
 
 

@@ -1,0 +1,431 @@
+"""``mplcli closed-loop``: a Monte Carlo over handoff states x dispersed descents, flown open
+loop or under a guidance law, with a report putting the guidances side by side."""
+
+from __future__ import annotations
+
+import hashlib
+import os
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import click
+
+from mplcli.commands._options import (
+    at_least,
+    echo_json,
+    existing,
+    force_option,
+    json_option,
+    output_option,
+    positive,
+    quiet_option,
+    seed_option,
+    workers_option,
+)
+from mplcli.errors import MplcliError
+
+if TYPE_CHECKING:  # pragma: no cover
+    import numpy as np
+    import pandas as pd
+
+    from mplcli.environment.dispersed import DescentDispersions
+    from mplcli.mission.closedloop import StateTask
+
+#: Worst cases drawn in the ground-track figure, per guidance.
+WORST_TRACKS = 3
+#: Worst cases listed in the report (with the command that re-flies each).
+WORST_LISTED = 5
+
+
+def _controls(source: str, table: pd.DataFrame) -> tuple[np.ndarray, dict[str, float], str]:
+    """The open-loop controls of every state of ``table``, the target they aim at, and
+    how the manifest names their source (``--controls``)."""
+    import numpy as np
+
+    from mplcli.campaign.reader import is_campaign, read_campaign
+    from mplcli.generators.bundled import describe, is_bundled, resolve
+    from mplcli.mission.flight import clip_controls
+    from mplcli.pipeline.columns import CAMPAIGN_INITIAL, HANDOFF, SPHERICAL
+
+    if is_bundled(source):
+        from mplcli.generators.firstorder import FirstOrderModel, load_generator
+
+        model = load_generator(resolve(source))
+        if not isinstance(model, FirstOrderModel):  # pragma: no cover - the bundled one is
+            raise MplcliError("--controls bundled: the bundled generator is not first-order")
+        controls = model.controls(table)[0]
+        return clip_controls(controls), dict(model.target), f"bundled ({describe()})"
+    path = Path(source)
+    if not path.is_dir() or not is_campaign(path):
+        raise MplcliError(f"--controls {source}: expected 'bundled' or a campaign directory "
+                          "(mplcli optimize -o)")  # fmt: skip
+    campaign = read_campaign(path)
+    campaign.require(list(CAMPAIGN_INITIAL))
+    res = campaign.results
+    spherical_initial = [CAMPAIGN_INITIAL[HANDOFF.index(c)] for c in SPHERICAL]
+    known = res[spherical_initial].to_numpy(float)
+    mine = table[list(SPHERICAL)].to_numpy(float)
+    scale = np.maximum(np.abs(known).max(axis=0), 1.0)
+    rows = []
+    for i, state in enumerate(mine):
+        d = (np.abs(known - state) / scale).max(axis=1)
+        j = int(np.argmin(d))
+        if d[j] > 1e-6:
+            raise MplcliError(f"--controls {source}: STATES row {i} is not one of the "
+                              f"campaign's {len(res)} solved states")  # fmt: skip
+        rows.append(j)
+    return campaign.controls()[rows], campaign.target, str(path)
+
+
+def _decks(table: pd.DataFrame, controls: np.ndarray, target: dict[str, float]) -> list[str]:
+    from mplcli.mission.controls import render_state_text
+
+    texts = []
+    for i, rec in enumerate(table.to_dict("records")):
+        state = {str(k): v for k, v in rec.items()}
+        texts.append(render_state_text(state, controls[i], target, title=f"closed-loop state {i}"))
+    return texts
+
+
+def _digest(*parts: str) -> str:
+    h = hashlib.sha256()
+    for p in parts:
+        h.update(p.encode())
+        h.update(b"\0")
+    return h.hexdigest()
+
+
+def format_report(summary: dict[str, Any]) -> str:
+    """The report's text: one column per guidance, then the worst cases."""
+    groups = summary["guidance"]
+    names = list(groups)
+    w = max(14, *(len(n) + 2 for n in names))
+    lines = [f"mplcli closed-loop: {summary['output']}",
+             f"{summary['states']} handoff states x {summary['cases_per_state']} dispersed "
+             f"cases, seed {summary['seed']}; controls: {summary['controls']}", ""]  # fmt: skip
+    lines.append(f"{'':<34}" + "".join(f"{n:>{w}}" for n in names))
+
+    def row(label: str, key: str, fmt: str, sub: str | None = None) -> None:
+        vals = []
+        for n in names:
+            v = groups[n][key] if sub is None else groups[n][key][sub]
+            vals.append("-" if v is None else format(v, fmt))
+        lines.append(f"{label:<34}" + "".join(f"{v:>{w}}" for v in vals))
+
+    row("cases", "cases", "d")
+    row("within 100 m (%)", "percent_within_100m", ".1f")
+    row("within 10 m (%)", "percent_within_10m", ".1f")
+    row("touchdown <= 1 m/s (%)", "percent_at_most_1mps", ".1f")
+    row("within 10 m and <= 1 m/s (%)", "percent_within_10m_and_1mps", ".1f")
+    row("miss median (m)", "miss_m", ".1f", "median")
+    row("miss 90 % (m)", "miss_m", ".1f", "p90")
+    row("miss worst (m)", "miss_m", ".1f", "max")
+    row("touchdown speed median (m/s)", "touchdown_speed_mps", ".2f", "median")
+    row("touchdown speed worst (m/s)", "touchdown_speed_mps", ".2f", "max")
+    row("propellant used mean (N)", "propellant_used_n", ".1f", "mean")
+    row("propellant used max (N)", "propellant_used_n", ".1f", "max")
+    row("max tilt flown (deg)", "max_tilt_deg", ".1f")
+    row("max dynamic pressure (Pa)", "max_q_pa", ".1f")
+    row("max bank flown (deg)", "max_bank_deg", ".1f")
+    row("guidance cycles (mean)", "guidance_cycles_mean", ".0f")
+    if all("nominal" in groups[n] for n in names):
+        lines.append("undispersed (each state's nominal case, once):")
+        row("  within 100 m (%)", "nominal", ".1f", "percent_within_100m")
+        row("  within 10 m (%)", "nominal", ".1f", "percent_within_10m")
+        row("  touchdown <= 1 m/s (%)", "nominal", ".1f", "percent_at_most_1mps")
+        nested = {n: groups[n]["nominal"]["miss_m"] for n in names}
+        vals = ["-" if nested[n]["median"] is None else f"{nested[n]['median']:.1f}" for n in names]
+        lines.append(f"{'  miss median (m)':<34}" + "".join(f"{v:>{w}}" for v in vals))
+    lines += [
+        "",
+        "dynamic pressure and bank: the largest in the flown records (every pinc = "
+        "2 s, each event, the stop); tilt: the records' under aerodynamic-angle "
+        "steering, the powered law's memory where it flew (column max_tilt_source)",
+        f"propellant carried: {summary['propellant_carried_n']:.1f} N",
+    ]
+    for n in names:
+        lines += ["", f"worst cases, {n}: (re-fly one with the command in report.json)"]
+        for w_ in summary["worst"].get(n, []):
+            lines.append(f"  state {w_['state']:>4} case {w_['case']:>3} (descent case "
+                         f"{w_['case_index']}): miss {w_['miss_m']:.1f} m, "
+                         f"{w_['touchdown_speed_mps']:.2f} m/s, {w_['status']}")  # fmt: skip
+    return "\n".join(lines) + "\n"
+
+
+def _task_for(out: Path, row: Any, dispersions: Any) -> StateTask:
+    from mplcli.mission.closedloop import StateTask, deck_path
+
+    path = deck_path(out, str(row["guidance"]), int(row["state"]))
+    return StateTask(int(row["state"]), int(row["source_index"]), path.read_text(), str(path),
+                     (int(row["case_index"]),), str(row["guidance"]), float(row["rate_hz"]),
+                     dispersions)  # fmt: skip
+
+
+def report_groups(out: Path, results: pd.DataFrame,
+                  compare: Path | None = None) -> dict[str, tuple[Path, pd.DataFrame]]:  # fmt: skip
+    """The report's columns: each guidance of ``out`` (``open`` first), then each of the
+    ``compare`` directory, labelled ``G [DIR]``; with the directory each was flown in."""
+    import pandas as pd
+
+    out_groups: dict[str, tuple[Path, pd.DataFrame]] = {}
+    sources = [(out, results, "")]
+    if compare is not None:
+        sources.append((compare, pd.read_parquet(compare / "results.parquet"),
+                        f" [{compare.name}]"))  # fmt: skip
+    for where, table, tag in sources:
+        names = sorted({str(g) for g in table["guidance"]}, key=lambda g: (g != "open", g))
+        for g in names:
+            rows = table[table["guidance"] == g].reset_index(drop=True)
+            out_groups[f"{g}{tag}"] = (where, rows)
+    return out_groups
+
+
+def check_compare(compare: Path, identity: dict[str, Any]) -> None:
+    """Refuse a ``--compare`` directory that is not a closed-loop run of the same states,
+    cases per state, seed and dispersions (its controls may differ)."""
+    import json
+
+    from mplcli.mission.closedloop import KIND
+
+    existing("--compare", compare, "dir")
+    try:
+        manifest = json.loads((compare / "manifest.json").read_text())
+    except (OSError, ValueError):
+        manifest = None
+    if not isinstance(manifest, dict) or manifest.get("kind") != KIND:
+        raise MplcliError(f"--compare {compare}: not a closed-loop run directory "
+                          "(mplcli closed-loop -o)")  # fmt: skip
+    if not (compare / "results.parquet").is_file():
+        raise MplcliError(f"--compare {compare}: no results.parquet yet; run it to the end")
+    theirs = manifest.get("identity", {})
+    names = {"states_sha256": "STATES", "cases_per_state": "--cases-per-state",
+             "seed": "--seed", "dispersions_sha256": "the descent dispersions"}  # fmt: skip
+    differ = [opt for key, opt in names.items() if theirs.get(key) != identity.get(key)]
+    if differ:
+        raise MplcliError(f"--compare {compare}: flew other cases ({', '.join(differ)} "
+                          "differ); compare runs of the same states, cases and seed")  # fmt: skip
+
+
+def build_report(out: Path, groups: dict[str, tuple[Path, pd.DataFrame]], meta: dict[str, Any],
+                 dispersions: Any, plots: bool) -> dict[str, Any]:  # fmt: skip
+    """Write report.txt, report.json and plots/*.png, one column per group
+    (:func:`report_groups`)."""
+    from mplcli.environment.geodesy import tangent_offsets
+    from mplcli.mission.closedloop import (
+        deck_path,
+        dispersed_state,
+        refly,
+        summarize,
+        worst_cases,
+    )
+    from mplcli.mission.dispersed import case_command
+    from mplcli.mission.vehicle import mpl_vehicle
+    from mplcli.pipeline.io import json_bytes, write_bytes_atomic, write_text_atomic
+
+    order = list(groups)
+    summary: dict[str, Any] = {**meta, "output": str(out),
+                               "propellant_carried_n": mpl_vehicle().propellant_n,
+                               "guidance": {}, "worst": {}}  # fmt: skip
+    tracks: dict[str, list[tuple[str, Any, Any]]] = {}
+    for g in order:
+        where, rows = groups[g]
+        summary["guidance"][g] = summarize(rows)
+        worst = worst_cases(rows, WORST_LISTED)
+        listed = []
+        for k, (_, w) in enumerate(worst.iterrows()):
+            task = _task_for(where, w, dispersions)
+            entry = {key: w[key] for key in ("state", "case", "case_index", "miss_m",
+                                             "touchdown_speed_mps", "status")}  # fmt: skip
+            entry["deck"] = str(deck_path(where, str(w["guidance"]), int(w["state"])))
+            entry["refly"] = case_command(entry["deck"], dispersed_state(task),
+                                          int(w["case_index"]))  # fmt: skip
+            listed.append(entry)
+            if plots and k < WORST_TRACKS:
+                batch = refly(task, 0)
+                tr = batch.trajectory(0)
+                lon0, lat0, alt0 = tr.target  # lonref, latrefgd, altref
+                north, east = tangent_offsets(tr.columns["gdlat"], tr.columns["long"], lat0,
+                                              lon0, alt0)  # fmt: skip
+                tracks.setdefault(g, []).append(
+                    (f"state {w['state']} case {w['case']}: {w['miss_m']:.0f} m", north, east)
+                )
+        summary["worst"][g] = listed
+    write_text_atomic(format_report(summary), out / "report.txt", "report")
+    write_bytes_atomic(json_bytes(_plain(summary)), out / "report.json", "report")
+    if plots:
+        from mplcli.plots import closedloop as P
+
+        folder = out / "plots"
+        folder.mkdir(exist_ok=True)
+        title = f"{meta['states']} states x {meta['cases_per_state']} cases, seed {meta['seed']}"
+        miss = {g: groups[g][1]["miss_m"].to_numpy(float) for g in order}
+        speed = {g: groups[g][1]["touchdown_speed_mps"].to_numpy(float) for g in order}
+        prop = {g: groups[g][1]["propellant_used_n"].to_numpy(float) for g in order}
+        pngs = {"miss_cdf.png": P.miss_cdf_png(miss, title),
+                "touchdown_speed_cdf.png": P.speed_cdf_png(speed, title),
+                "propellant.png": P.propellant_png(prop, mpl_vehicle().propellant_n, title),
+                "worst_ground_tracks.png": P.ground_tracks_png(tracks, title)}  # fmt: skip
+        for name, png in pngs.items():
+            write_bytes_atomic(png, folder / name, "plot")
+    return summary
+
+
+def _plain(data: Any) -> Any:
+    from mplcli.commands._options import plain
+
+    return plain(data)
+
+
+@click.command("closed-loop")
+@click.argument("states", type=click.Path(path_type=Path))
+@output_option("Run directory (runs/NAME): decks, per-guidance parts, results.parquet, "
+               "report.", required=True)  # fmt: skip
+@click.option("--cases-per-state", "cases", type=int, default=4, show_default=True,
+              help="Dispersed descents flown per handoff state.")  # fmt: skip
+@click.option("--guidance", default="open", show_default=True,
+              help="Guidance law flown: open (each deck's own open-loop controls) or a "
+                   "closed-loop law of mplcli.mission.guided (an unknown name lists "
+                   "them).")  # fmt: skip
+@click.option(
+    "--rate",
+    "rate_hz",
+    type=float,
+    default=10.0,
+    show_default=True,
+    help="Guidance rate (Hz) of a closed-loop law (the open loop has none).",
+)
+@seed_option("Descent-dispersion seed: case j of state i is descent case i * 10^6 + j.")
+@click.option(
+    "--controls",
+    "controls_source",
+    default="bundled",
+    show_default=True,
+    help="Open-loop controls: 'bundled' (the generator shipped with mplcli) or a "
+    "campaign directory (mplcli optimize -o) holding every state of STATES.",
+)
+@click.option(
+    "--trajectories", is_flag=True, help="Also keep every case's records (trajectories.parquet)."
+)
+@click.option("--compare", type=click.Path(path_type=Path),
+              help="Another closed-loop run directory of the same STATES, cases and seed "
+                   "(other --controls, say): its guidances join the report, labelled "
+                   "'G [DIR]'.")  # fmt: skip
+@click.option("--dispersions", "dispersions_path", type=click.Path(path_type=Path),
+              help="Descent-dispersions TOML (the truth environment, vehicle and navigation "
+                   "errors) [default: the bundled descent_dispersions.toml].")  # fmt: skip
+@click.option("--no-plots", is_flag=True, help="Skip the PNG figures.")
+@workers_option("Parallel worker processes [default: the number of CPUs, at most the states].")
+@force_option("Start over when -o holds a run with other options.")
+@quiet_option()
+@json_option("Print report.json on stdout instead of the report.")
+def closed_loop(states: Path, output: Path, cases: int, guidance: str, rate_hz: float,
+                seed: int, controls_source: str, trajectories: bool, compare: Path | None,
+                dispersions_path: Path | None, no_plots: bool, workers: int | None,
+                force: bool, quiet: bool, as_json: bool) -> None:  # fmt: skip
+    """Fly every handoff state of STATES (Parquet or CSV) through K dispersed descents
+    (density, winds and gusts, canopy, mass, thrust, navigation) under a guidance law,
+    and report the misses and touchdown speeds.
+
+    Each state's open-loop deck (its controls from --controls) is flown as it is
+    (--guidance open, the baseline) or under a closed-loop law. Finished states are
+    written at once: an interrupted run resumes where it stopped when run again. Another
+    --guidance in the same -o flies the same cases beside the first, and the report puts
+    them side by side. Every option and input is checked before anything is written.
+    """
+    from mplcli.mission.closedloop import CASE_STRIDE, guidance_laws
+
+    at_least("--cases-per-state", cases, 1)
+    if cases > CASE_STRIDE:
+        raise MplcliError(f"--cases-per-state must be <= {CASE_STRIDE}, got {cases}")
+    at_least("--seed", seed, 0)
+    at_least("--workers", workers, 1)
+    positive("--rate", rate_hz)
+    laws = guidance_laws()
+    if guidance not in laws:
+        raise MplcliError(f"--guidance {guidance!r}: expected one of {', '.join(laws)}")
+    existing("STATES", states)
+    from mplcli.generators.bundled import is_bundled
+
+    if not is_bundled(controls_source) and not Path(controls_source).is_dir():
+        raise MplcliError(f"--controls {controls_source}: no such campaign directory "
+                          "(or give 'bundled')")  # fmt: skip
+    from mplcli.pipeline.io import check_output
+
+    check_output(output, "-o", kind="dir")
+    if compare is not None and compare.resolve() == output.resolve():
+        raise MplcliError(f"--compare {compare}: is -o itself (its guidances are in the "
+                          "report already)")  # fmt: skip
+    existing("--compare", compare, "dir")
+    existing("--dispersions", dispersions_path)
+    from mplcli.mission.dispersed import load_descent_dispersions
+
+    dispersions = load_descent_dispersions(dispersions_path).with_seed(seed)
+    _run(states, output, cases, guidance, rate_hz, seed, controls_source, trajectories,
+         compare, dispersions, dispersions_path, no_plots, workers, force, quiet,
+         as_json)  # fmt: skip
+
+
+def _run(states: Path, output: Path, cases: int, guidance: str, rate_hz: float, seed: int,
+         controls_source: str, trajectories: bool, compare: Path | None,
+         dispersions: DescentDispersions, dispersions_path: Path | None, no_plots: bool,
+         workers: int | None, force: bool, quiet: bool, as_json: bool) -> None:  # fmt: skip
+    from mplcli.campaign.runner import states_digest
+    from mplcli.handoff.states import load_states
+    from mplcli.mission.closedloop import (
+        FORMAT,
+        OPEN,
+        RunSpec,
+        StateTask,
+        case_index,
+        check_resume,
+        guided_text,
+        run,
+    )
+    from mplcli.mission.dispersed import default_config_text
+    from mplcli.pipeline.progress import compile_notice
+
+    table, label = load_states(states)
+    controls, target, controls_label = _controls(controls_source, table)
+    open_texts = _decks(table, controls, target)
+    rate = None if guidance == OPEN else float(rate_hz)
+    config_text = (default_config_text() if dispersions_path is None
+                   else dispersions_path.read_text(encoding="utf-8"))  # fmt: skip
+    tasks = []
+    for i, text in enumerate(open_texts):
+        src = table["source_index"].iloc[i] if "source_index" in table else i
+        name = f"state_{i:04d}.inp"
+        flown = guided_text(text, name, guidance, rate_hz)
+        tasks.append(StateTask(i, int(src), flown, name, tuple(case_index(i, j)
+                                                              for j in range(cases)),
+                               guidance, float("nan") if rate is None else rate, dispersions,
+                               trajectories))  # fmt: skip
+    identity = {"format": FORMAT, "states_sha256": states_digest(table),
+                "states_count": len(table), "cases_per_state": cases, "seed": seed,
+                "controls": controls_label, "controls_sha256": _digest(*open_texts),
+                "dispersions_sha256": _digest(config_text)}  # fmt: skip
+    gident: dict[str, Any] = {
+        "guidance": guidance,
+        "rate_hz": rate,
+        "params": {},
+        "trajectories": trajectories,
+    }
+    n_workers = workers if workers is not None else min(os.cpu_count() or 1, len(tasks))
+    spec = RunSpec(output, identity, gident, guidance, trajectories, n_workers, force,
+                   not quiet, label, controls_label,
+                   {"seed_derivation": "case j of state i: descent case i * 10^6 + j of "
+                                       "the descent dispersions with seed --seed"})  # fmt: skip
+    check_resume(spec)
+    if compare is not None:
+        check_compare(compare, identity)
+    compile_notice(not quiet, compile_now=True)
+    result = run(spec, tasks, dict(enumerate(open_texts)))
+    meta = {"states": len(table), "cases_per_state": cases, "seed": seed,
+            "controls": controls_label, "states_source": label}  # fmt: skip
+    groups = report_groups(output, result.results, compare)
+    summary = build_report(output, groups, meta, dispersions, not no_plots)
+    if as_json:
+        echo_json(summary)
+        return
+    click.echo((output / "report.txt").read_text(), nl=False)
+    click.echo(f"{output}: {result.done_before + result.done_now}/{result.total} states under "
+               f"{guidance} ({result.done_now} now) in {result.seconds:.1f} s")  # fmt: skip
