@@ -294,6 +294,10 @@ def _plain(data: Any) -> Any:
     show_default=True,
     help="Guidance rate (Hz) of a closed-loop law (the open loop has none).",
 )
+@click.option("--firewire", "firewire_s", type=float,
+              help="Fire the wire this many seconds after full inflation instead of at the "
+                   "controls' t1 (replan only; the parafoil law loiters off the height it "
+                   "does not need).")  # fmt: skip
 @seed_option("Descent-dispersion seed: case j of state i is descent case i * 10^6 + j.")
 @click.option(
     "--controls",
@@ -319,8 +323,9 @@ def _plain(data: Any) -> Any:
 @quiet_option()
 @json_option("Print report.json on stdout instead of the report.")
 def closed_loop(states: Path, output: Path, cases: int, guidance: str, rate_hz: float,
-                seed: int, controls_source: str, trajectories: bool, compare: Path | None,
-                dispersions_path: Path | None, no_plots: bool, workers: int | None,
+                firewire_s: float | None, seed: int, controls_source: str,
+                trajectories: bool, compare: Path | None, dispersions_path: Path | None,
+                no_plots: bool, workers: int | None,
                 force: bool, quiet: bool, as_json: bool) -> None:  # fmt: skip
     """Fly every handoff state of STATES (Parquet or CSV) through K dispersed descents
     (density, winds and gusts, canopy, mass, thrust, navigation) under a guidance law,
@@ -343,6 +348,11 @@ def closed_loop(states: Path, output: Path, cases: int, guidance: str, rate_hz: 
     laws = guidance_laws()
     if guidance not in laws:
         raise MplcliError(f"--guidance {guidance!r}: expected one of {', '.join(laws)}")
+    if firewire_s is not None:
+        if guidance != "replan":
+            raise MplcliError(f"--firewire is for --guidance replan (the parafoil law), "
+                              f"not {guidance}")  # fmt: skip
+        at_least("--firewire", firewire_s, 0.0)
     existing("STATES", states)
     from mplcli.generators.bundled import is_bundled
 
@@ -360,12 +370,14 @@ def closed_loop(states: Path, output: Path, cases: int, guidance: str, rate_hz: 
     from mplcli.mission.dispersed import load_descent_dispersions
 
     dispersions = load_descent_dispersions(dispersions_path).with_seed(seed)
-    _run(states, output, cases, guidance, rate_hz, seed, controls_source, trajectories,
-         compare, dispersions, dispersions_path, no_plots, workers, force, quiet,
-         as_json)  # fmt: skip
+    params = {} if firewire_s is None else {"firewire_s": float(firewire_s)}
+    _run(states, output, cases, guidance, rate_hz, params, seed, controls_source,
+         trajectories, compare, dispersions, dispersions_path, no_plots, workers, force,
+         quiet, as_json)  # fmt: skip
 
 
-def _run(states: Path, output: Path, cases: int, guidance: str, rate_hz: float, seed: int,
+def _run(states: Path, output: Path, cases: int, guidance: str, rate_hz: float,
+         params: dict[str, float], seed: int,
          controls_source: str, trajectories: bool, compare: Path | None,
          dispersions: DescentDispersions, dispersions_path: Path | None, no_plots: bool,
          workers: int | None, force: bool, quiet: bool, as_json: bool) -> None:  # fmt: skip
@@ -394,7 +406,7 @@ def _run(states: Path, output: Path, cases: int, guidance: str, rate_hz: float, 
     for i, text in enumerate(open_texts):
         src = table["source_index"].iloc[i] if "source_index" in table else i
         name = f"state_{i:04d}.inp"
-        flown = guided_text(text, name, guidance, rate_hz)
+        flown = guided_text(text, name, guidance, rate_hz, params)
         tasks.append(StateTask(i, int(src), flown, name, tuple(case_index(i, j)
                                                               for j in range(cases)),
                                guidance, float("nan") if rate is None else rate, dispersions,
@@ -406,7 +418,7 @@ def _run(states: Path, output: Path, cases: int, guidance: str, rate_hz: float, 
     gident: dict[str, Any] = {
         "guidance": guidance,
         "rate_hz": rate,
-        "params": {},
+        "params": params,
         "trajectories": trajectories,
     }
     n_workers = workers if workers is not None else min(os.cpu_count() or 1, len(tasks))

@@ -108,7 +108,7 @@ GUIDANCE_REFUSALS = Refusals(
     "or --force to fly it again",
     foreign=None,
     unreadable="{path}: unreadable manifest ({exc}); use --force",
-    options={"rate_hz": "--rate", "params": "the guidance parameters",
+    options={"rate_hz": "--rate", "params": "--firewire",
              "trajectories": "--trajectories", "guidance": "--guidance"},
 )  # fmt: skip
 

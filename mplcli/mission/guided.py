@@ -16,6 +16,7 @@ at what rate (``guidhz``) and with which parameters (``gpar``).
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass, replace
 from types import MappingProxyType
@@ -204,17 +205,22 @@ def guidance_params(deck: Deck, **params: float) -> tuple[dict[str, float], dict
     return foil, powered
 
 
-def guided_deck(deck: Deck, guidance: str, rate_hz: float = 10.0, **params: float) -> Deck:
+def guided_deck(deck: Deck, guidance: str, rate_hz: float = 10.0, *,
+                firewire_s: float | None = None, **params: float) -> Deck:  # fmt: skip
     """``deck`` flown by the closed-loop ``guidance`` at ``rate_hz`` (see :data:`GUIDANCE`).
 
     ``params`` set the laws' parameters by name (:data:`PARAFOIL_PARAMS`,
-    :data:`POWERED_PARAMS`). ``"open"`` returns ``deck`` unchanged.
+    :data:`POWERED_PARAMS`). ``firewire_s`` (``replan`` only) fires the wire that many
+    seconds after full inflation instead of at the deck's own time: the parafoil law
+    spends any height it does not need in its loiter, so an early fire-wire only widens
+    what the parafoil can reach. ``"open"`` returns ``deck`` unchanged.
 
     Raises
     ------
     MplcliError
-        For an unknown guidance name or parameter, a rate outside (0, 100] Hz, or a deck
-        without the MPL event structure.
+        For an unknown guidance name or parameter, a rate outside (0, 100] Hz, a negative
+        or non-finite ``firewire_s`` (or one given to a guidance that does not fly the
+        parafoil), or a deck without the MPL event structure.
     """
     if guidance not in GUIDANCE:
         raise MplcliError(
@@ -225,6 +231,15 @@ def guided_deck(deck: Deck, guidance: str, rate_hz: float = 10.0, **params: floa
     if not 0.0 < float(rate_hz) <= 100.0:
         raise MplcliError(f"guidance rate {rate_hz!r} Hz: expected a rate in (0, 100] Hz")
     _check_structure(deck)
+    if firewire_s is not None:
+        if guidance != "replan":
+            raise MplcliError(f"a fire-wire time is for the parafoil law (replan), not {guidance}")
+        if not math.isfinite(firewire_s) or firewire_s < 0.0:
+            raise MplcliError(f"fire-wire time {firewire_s!r} s: expected a time >= 0 s "
+                              "after full inflation")  # fmt: skip
+        if deck.event(FIREWIRE).criterion != "tdurp":
+            raise MplcliError(f"event {_label(FIREWIRE)} is not timed by tdurp: its fire-wire "
+                              "time cannot be set")  # fmt: skip
     foil, powered = guidance_params(deck, **params)
     events: list[Event] = []
     for event in deck.events:
@@ -232,6 +247,8 @@ def guided_deck(deck: Deck, guidance: str, rate_hz: float = 10.0, **params: floa
         if n in THRUST_EVENTS:
             continue  # the powered law flies the engine
         if guidance == "replan" and n == FIREWIRE:
+            if firewire_s is not None:
+                event = replace(event, value=float(firewire_s))
             event = _with_inputs(event, {
                 "guidm": G.LAW_PARAFOIL, "guidhz": float(rate_hz),
                 "gpar": _gpar(PARAFOIL_PARAMS, foil),

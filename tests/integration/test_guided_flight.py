@@ -212,3 +212,30 @@ def test_a_deck_without_the_mpl_events_is_refused():
     text = powered_deck(500.0)
     with pytest.raises(MplcliError, match="MPL event structure"):
         guided_deck(parse_text(text, "powered.inp"), "replan", 10.0)
+
+
+def test_an_early_fire_wire_fires_at_full_inflation_and_still_lands(states):
+    """``firewire_s = 0`` fires the wire at the instant the chute is fully open (event 22),
+    where the deck's own time is later; the parafoil law spends the extra height and the
+    closed loop still lands on the target."""
+    deck = load_deck(MPL)
+    first = compile_deck(deck).events[0].number
+    params = {(first, k, None): states[k].to_numpy(float)[:4] for k in SPHERICAL}
+    own = fly_batch(compile_deck(guided_deck(deck, "replan", 10.0)), params, record=False)
+    early = fly_batch(compile_deck(guided_deck(deck, "replan", 10.0, firewire_s=0.0)), params,
+                      record=False)  # fmt: skip
+    assert np.all(own.event_times(25.0) - own.event_times(22.0) > 1.0)
+    assert np.allclose(early.event_times(25.0), early.event_times(22.0), rtol=0.0, atol=1e-9)
+    assert early.status_names == ["ok"] * 4
+    assert np.all(early.target_offsets()["horizontal"] < 1.0)
+    assert np.all(early.column("velr") <= 1.0)
+
+
+@pytest.mark.parametrize(
+    ("guidance", "firewire", "expected"),
+    [("powered", 0.0, "for the parafoil law"), ("replan", -1.0, "expected a time >= 0 s"),
+     ("replan", float("nan"), "expected a time >= 0 s")],
+)  # fmt: skip
+def test_a_fire_wire_time_the_deck_cannot_fly_is_refused(guidance, firewire, expected):
+    with pytest.raises(MplcliError, match=expected):
+        guided_deck(load_deck(MPL), guidance, 10.0, firewire_s=firewire)

@@ -37,6 +37,8 @@ def states_file(tmp_path: Path) -> Path:
         (["{states}", "--controls", "nowhere"], "--controls nowhere: no such campaign"),
         (["{states}", "--dispersions", "nowhere.toml"], "--dispersions nowhere.toml: no such"),
         (["{states}", "--dispersions", "{states}"], "expected a TOML text file"),
+        (["{states}", "--firewire", "5"], "--firewire is for --guidance replan"),
+        (["{states}", "--guidance", "replan", "--firewire", "-1"], "--firewire must be >= 0"),
     ],
 )
 def test_a_bad_input_gives_one_clear_error_and_writes_nothing(
