@@ -425,7 +425,9 @@ def _run(states: Path, output: Path, cases: int, guidance: str, rate_hz: float,
     spec = RunSpec(output, identity, gident, guidance, trajectories, n_workers, force,
                    not quiet, label, controls_label,
                    {"seed_derivation": "case j of state i: descent case i * 10^6 + j of "
-                                       "the descent dispersions with seed --seed"})  # fmt: skip
+                                       "the descent dispersions with seed --seed",
+                    "dispersions": ("bundled" if dispersions_path is None
+                                    else str(dispersions_path))})  # fmt: skip
     check_resume(spec)
     if compare is not None:
         check_compare(compare, identity)
