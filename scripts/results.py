@@ -16,6 +16,8 @@ figure it cannot remake:
 - ``campaign``: ``python -m mplcli report DIR --json`` and DIR/results.parquet (DIR: the
   ``FULL=1 scripts/campaign.sh`` campaign, RUNS/full/campaign, or ``--campaign``);
 - ``reach``: DIR/reach.parquet (``mplcli reach DIR``);
+- ``closed-loop``: every ``mplcli closed-loop`` directory RUNS/cl/NAME (report.json,
+  manifest.json), a row per guidance flown there;
 - ``generators``: every ``mplcli evaluate-ann`` directory under RUNS (manifest.json,
   summary.json); ``warm-start``: every ``warm*.parquet`` under RUNS (``mplcli bench
   warm-start -o``). These two are merged row by row: a row whose first cell names a
@@ -203,6 +205,33 @@ def validation_table(runs: Path) -> str | None:
     return "\n".join(lines) + "\n"
 
 
+def closedloop_table(runs: Path) -> str | None:
+    """``mplcli closed-loop`` runs: every RUNS/cl/*/report.json, one row per guidance."""
+    reports = sorted((runs / "cl").glob("*/report.json")) if (runs / "cl").is_dir() else []
+    if not reports:
+        return None
+    lines = [machine(), "",
+             "| run | guidance | cases | navigation | ≤ 100 m | ≤ 10 m | ≤ 1 m/s | ≤ 10 m "
+             "and ≤ 1 m/s | median miss | 99 % | worst | propellant mean, max (N) |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|"]  # fmt: skip
+    for path in reports:
+        r = json.loads(path.read_text(encoding="utf-8"))
+        manifest = json.loads((path.parent / "manifest.json").read_text(encoding="utf-8"))
+        nav = manifest.get("dispersions", "bundled")
+        for name, g in r["guidance"].items():
+            if "[" in name:
+                continue  # a --compare guidance: its own directory has its row
+            m, prop = g["miss_m"], g["propellant_used_n"]
+            lines.append(
+                f"| {path.parent.name} | {name} | {g['cases']} | {nav} "
+                f"| {g['percent_within_100m']:.1f} % | {g['percent_within_10m']:.1f} % "
+                f"| {g['percent_at_most_1mps']:.1f} % | {g['percent_within_10m_and_1mps']:.1f} % "
+                f"| {m['median']:.1f} m | {m['p99']:.0f} m | {m['max']:.0f} m "
+                f"| {prop['mean']:.0f}, {prop['max']:.0f} |"
+            )
+    return "\n".join(lines) + "\n"
+
+
 def merged(block: str, rows: dict[str, str]) -> str:
     """``block`` (a Markdown table, maybe with text around it) with ``rows`` replacing the
     rows of the same first cell and the new ones appended after its last row."""
@@ -281,6 +310,10 @@ def main(argv: list[str] | None = None) -> int:
     if body is not None:
         text = splice(text, "validation", body)
         rebuilt.append("validation")
+    body = closedloop_table(a.runs)
+    if body is not None:
+        text = splice(text, "closed-loop", body)
+        rebuilt.append("closed-loop")
     for name, rows in (("generators", generator_rows), ("warm-start", warm_rows)):
         found = rows(a.runs) if a.runs.is_dir() else {}
         if found:
