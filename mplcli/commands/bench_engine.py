@@ -222,49 +222,116 @@ class _Say:
             click.echo(text)
 
 
-def _end_state_error(final: np.ndarray, ref: np.ndarray) -> float:
-    """Largest relative error of the final inertial position and velocity vectors."""
+def _end_state_errors(final: np.ndarray, ref: np.ndarray) -> np.ndarray:
+    """Per trajectory, the larger relative error of the final inertial position and
+    velocity vectors."""
     from mplcli.engine import layout as L
 
-    worst = 0.0
+    worst = np.zeros(len(final))
     for lo in (L.O_XI, L.O_VXI):
         d = np.linalg.norm(final[:, lo : lo + 3] - ref[:, lo : lo + 3], axis=1)
-        worst = max(worst, float(np.max(d / np.linalg.norm(ref[:, lo : lo + 3], axis=1))))
+        worst = np.maximum(worst, d / np.linalg.norm(ref[:, lo : lo + 3], axis=1))
     return worst
 
 
+#: Two references that differ by more than this (relative end state) mark a trajectory
+#: whose end state the integration cannot pin down (an ill-conditioned flight).
+CONDITIONED = 1e-9
+#: The integrators compared: npc(2) code and label.
+METHODS = (
+    (1, "RK4 at the deck's dt"),
+    (2, "Dormand-Prince 5(4), rtol 1e-9"),
+    (3, "Dormand-Prince 5(4), rtol 1e-8"),
+    (4, "Dormand-Prince 5(4), rtol 1e-7"),
+    (5, "Dormand-Prince 5(4), rtol 1e-6"),
+)
+
+
+def _min_horizontal_airspeed(batch: object, i: int) -> float:
+    """Smallest horizontal air-relative speed (m/s) recorded while the engine thrusts."""
+    tr = batch.trajectory(i)  # type: ignore[attr-defined]
+    c = tr.columns
+    on = c["thrust"] > 0.0
+    if not on.any():
+        return float("nan")
+    return float(np.hypot(c["ur"] - c["uw"], c["vr"] - c["vw"])[on].min())
+
+
 def _accuracy(program: FlightProgram, params: dict[str, np.ndarray], k: int,
-              say: Callable[[str], None]) -> list[dict[str, object]]:  # fmt: skip
-    """Steps, derivative evaluations and end-state error of the fixed and adaptive steps
+              say: Callable[[str], None]) -> dict[str, object]:  # fmt: skip
+    """Steps, derivative evaluations and end-state errors of the fixed and adaptive steps
     on the first ``k`` trajectories, against Dormand-Prince 5(4) at 1e-13 with steps of at
-    least a tenth of the deck's ``dt``."""
+    least a tenth of the deck's ``dt``.
+
+    A second reference (1e-12, a twentieth of ``dt``) tells which trajectories the
+    integration can pin down: where the two differ by more than :data:`CONDITIONED`, the
+    end state is ill-conditioned (with the MPL deck's thrust pointed relative to the wind
+    axes, a powered descent whose air-relative velocity passes through the vertical
+    swings the thrust's azimuth with the last digits of the horizontal airspeed), and no
+    integrator's figure there measures its error. The errors are reported over the
+    well-conditioned trajectories (median and worst) and over all of them (worst).
+    """
     from mplcli.engine import run_kernel, values_matrix, with_integrator
 
     values = values_matrix(program, {key: v[:k] for key, v in params.items()}, k)
-    fine = values.copy()
-    for col, key in enumerate(program.keys):
-        if key[1] == "dt":
-            fine[:, col] /= 10.0
-    ref = run_kernel(with_integrator(program, 2, 1e-13), fine, record=False)
-    stages = {1: 4, 2: 6, 3: 6}
+
+    def finer(div: float) -> np.ndarray:
+        out = values.copy()
+        for col, key in enumerate(program.keys):
+            if key[1] == "dt":
+                out[:, col] /= div
+        return out
+
+    ref = run_kernel(with_integrator(program, 2, 1e-13), finer(10.0), record=True)
+    ref2 = run_kernel(with_integrator(program, 2, 1e-12), finer(20.0), record=False)
+    spread = _end_state_errors(ref2.final, ref.final)
+    good = spread <= CONDITIONED
+    bad = np.flatnonzero(~good)
+    say(f"reference: Dormand-Prince 1e-13 (dt / 10); a second one (1e-12, dt / 20) agrees "
+        f"within {CONDITIONED:.0e} on {int(good.sum())} of {k} trajectories")  # fmt: skip
+    ill = []
+    for i in bad[np.argsort(spread[bad])[::-1]]:
+        vh = _min_horizontal_airspeed(ref, int(i))
+        ill.append({"trajectory": int(i), "reference_spread": float(spread[i]),
+                    "min_horizontal_airspeed_thrusting": vh})  # fmt: skip
+    if ill:
+        say("  ill-conditioned (the references differ): " + ", ".join(
+            f"#{r['trajectory']} {r['reference_spread']:.1e} (horizontal airspeed "
+            f"{r['min_horizontal_airspeed_thrusting']:.3f} m/s while thrusting)"
+            for r in ill[:6]) + (" ..." if len(ill) > 6 else ""))  # fmt: skip
+        say("  cause: the thrust is pointed relative to the wind axes; where a powered "
+            "descent's air-relative velocity passes through the vertical its azimuth, and "
+            "the thrust's, turn with the last digits of the horizontal airspeed")  # fmt: skip
+    stages = {1: 4}
     base_evals = 0.0
     rows: list[dict[str, object]] = []
-    for code, label in ((1, "RK4 at the deck's dt"), (2, "Dormand-Prince 5(4), rtol 1e-9"),
-                        (3, "Dormand-Prince 5(4), rtol 1e-8")):  # fmt: skip
+    for code, label in METHODS:
         c0 = time.process_time()
         got = run_kernel(with_integrator(program, code), values, record=False)
         cpu = time.process_time() - c0
-        evals = stages[code] * float(got.misc[:, 2].sum()) / k
+        evals = stages.get(code, 6) * float(got.misc[:, 2].sum()) / k
         base_evals = base_evals or evals
+        err = _end_state_errors(got.final, ref.final)
+        med = float(np.median(err[good])) if good.any() else float("nan")
+        worst_good = float(err[good].max()) if good.any() else float("nan")
         say(f"npc(2) = {code} ({label}): {got.steps.mean():.0f} steps and {evals:.0f} "
-                   f"derivative evaluations per trajectory ({base_evals / evals:.1f}x fewer), "
-                   f"{cpu / k * 1e3:.2f} ms CPU each, end-state error "
-                   f"{_end_state_error(got.final, ref.final):.1e} ({k} trajectories)")  # fmt: skip
+            f"derivative evaluations per trajectory ({base_evals / evals:.1f}x fewer), "
+            f"{cpu / k * 1e3:.2f} ms CPU each; end-state error median {med:.1e}, worst "
+            f"{worst_good:.1e} (well-conditioned), worst of all {float(err.max()):.1e} "
+            f"(#{int(np.argmax(err))})")  # fmt: skip
         rows.append({"npc2": code, "integrator": label, "steps": float(got.steps.mean()),
                      "derivative_evaluations": evals, "fewer": base_evals / evals,
                      "cpu_ms": cpu / k * 1e3, "trajectories": k,
-                     "end_state_error": _end_state_error(got.final, ref.final)})  # fmt: skip
-    return rows
+                     "end_state_error_median": med, "end_state_error_worst": worst_good,
+                     "end_state_error_worst_all": float(err.max()),
+                     "worst_trajectory": int(np.argmax(err))})  # fmt: skip
+    return {
+        "trajectories": k,
+        "well_conditioned": int(good.sum()),
+        "conditioned_within": CONDITIONED,
+        "ill_conditioned": ill,
+        "methods": rows,
+    }
 
 
 def _load() -> str:

@@ -527,8 +527,8 @@ NPC_FLAGS: Mapping[int, str] = MappingProxyType(
     {
         1: "conic calculation option (3: Keplerian conic; informational here)",
         2: "integration method (0 or 1: fixed-step 4th-order Runge-Kutta at dt; 2: "
-        "Dormand-Prince 5(4) with error control, relative tolerance 1e-9 per step; 3: the "
-        "same at 1e-8; dt is then the first and the shortest step)",
+        "Dormand-Prince 5(4) with error control, relative tolerance 1e-9 per step; 3, 4, 5: "
+        "the same at 1e-8, 1e-7, 1e-6; dt is then the first and the shortest step)",
         3: "initial velocity input (4: planet-relative velr, azvelr, gammar; "
         "0: inertial vxi, vyi, vzi)",
         4: "initial position input (2: spherical gdalt, gdlat, long; 0: inertial xi, yi, zi)",

@@ -38,7 +38,14 @@ import math
 import numpy as np
 
 from mplcli._jit import hot, inline
-from mplcli.engine.frames import body_to_ned, geodetic_trig, ned_basis, ned_from_trig
+from mplcli.engine.frames import (
+    body_to_ned,
+    geodetic_trig,
+    geodetic_trig_k,
+    ned_basis,
+    ned_from_trig,
+    spheroid_constants,
+)
 from mplcli.engine.layout import (
     ATM_EXPONENTIAL,
     ATM_GLENN,
@@ -53,6 +60,7 @@ from mplcli.engine.layout import (
     F_CHC,
     F_FRAME,
     F_G,
+    F_GEO,
     F_JN,
     F_SEG,
     F_TDIR,
@@ -437,6 +445,16 @@ def initial_state(f: np.ndarray, y: np.ndarray) -> None:
 
 
 @hot
+def planet_constants(f: np.ndarray) -> None:
+    """Store the spheroid's constants of the geodetic conversion in ``f[F_GEO:]`` (after
+    the first event, which sets the planet)."""
+    e2, ep2_rp, e2_re = spheroid_constants(f[S_RE], f[S_RP])
+    f[F_GEO] = e2
+    f[F_GEO + 1] = ep2_rp
+    f[F_GEO + 2] = e2_re
+
+
+@hot
 def range_frame(f: np.ndarray, o: np.ndarray) -> None:
     """Set up the down/cross-range frame in ``f`` from the initial outputs ``o`` (see frames)."""
     lat = o[O_GDLAT] * DEG
@@ -516,7 +534,7 @@ def derivs(
     # gravity first: it depends on the position alone, so the processor overlaps it with
     # the geodetic conversion and what follows
     gx, gy, gz = zonal_gravity_at(x, yy, z, f[S_MU], re, f, F_JN, int(f[S_NMAX]))
-    sl, cl, so, co, h = geodetic_trig(x, yy, z, re, f[S_RP])
+    sl, cl, so, co, h = geodetic_trig_k(x, yy, z, re, f[S_RP], f[F_GEO], f[F_GEO + 1], f[F_GEO + 2])
     nx, ny, nz, ex, ey, ez, dx, dyy, dz = ned_from_trig(sl, cl, so, co)
     ur = vx * nx + vy * ny + vz * nz
     vr = vx * ex + vy * ey + vz * ez

@@ -81,7 +81,7 @@ from __future__ import annotations
 
 import math
 
-from mplcli._jit import hot
+from mplcli._jit import hot, inline
 
 
 @hot
@@ -94,8 +94,24 @@ def geodetic_trig(
     heights from below the surface to beyond low orbit (checked against Heikkinen's closed
     form in the tests), with no trigonometric calls.
     """
+    e2, ep2_rp, e2_re = spheroid_constants(re, rp)
+    return geodetic_trig_k(x, y, z, re, rp, e2, ep2_rp, e2_re)
+
+
+@hot
+def spheroid_constants(re: float, rp: float) -> tuple[float, float, float]:
+    """``(e2, ep2 rp, e2 re)`` of the spheroid: the constants :func:`geodetic_trig_k` takes."""
     e2 = 1.0 - (rp * rp) / (re * re)
     ep2 = (re * re) / (rp * rp) - 1.0
+    return e2, ep2 * rp, e2 * re
+
+
+@inline
+def geodetic_trig_k(
+    x: float, y: float, z: float, re: float, rp: float, e2: float, ep2_rp: float, e2_re: float
+) -> tuple[float, float, float, float, float]:
+    """:func:`geodetic_trig` with the spheroid's constants given (:func:`spheroid_constants`),
+    the same numbers bit for bit; the flight kernel computes them once per trajectory."""
     p = math.sqrt(x * x + y * y)
     if p > 0.0:
         so = y / p
@@ -111,8 +127,8 @@ def geodetic_trig(
     sl = 0.0
     cl = 1.0
     for _ in range(2):
-        n0 = z + ep2 * rp * st * st * st
-        n1 = p - e2 * re * ct * ct * ct
+        n0 = z + ep2_rp * st * st * st
+        n1 = p - e2_re * ct * ct * ct
         r = math.sqrt(n0 * n0 + n1 * n1)
         sl = n0 / r
         cl = n1 / r

@@ -9,17 +9,18 @@ exactly on the next output time (multiples of ``pinc`` from the start), on ``max
 on the firing time of any armed event whose criterion is ``time`` or ``tdurp`` (their
 crossing time is known in advance). After an event the next step starts at the event.
 
-**Error-controlled steps** (``npc(2) = 2`` or ``3``: relative tolerance 1e-9 or 1e-8 per
-step). Dormand-Prince 5(4) (six derivative evaluations per step, the last shared with the
-next step) replaces RK4; ``dt`` is only the first step's proposal. A step is accepted when
-every component's error estimate is within ``rtol (1 + |y|)``, otherwise retried shorter
-(by ``max(0.2, 0.9 err^-1/5)``) but never shorter than ``dt`` (a step of ``dt`` is taken
-whatever its estimate: where the right-hand side switches with the state, as the lift
-direction of a near-vertical descent does, the error control would otherwise creep); the
-next proposal grows by up to 5x. Steps are shortened
-to land on output times, ``maxtim`` and time events exactly as with RK4, and crossings
-are found the same way, each trial step a Dormand-Prince step from the step's start, so
-events land as exactly. The default (``npc(2) = 1``, or unset) is fixed-step RK4.
+**Error-controlled steps** (``npc(2) = 2``, ``3``, ``4`` or ``5``: relative tolerance
+1e-9, 1e-8, 1e-7 or 1e-6 per step). Dormand-Prince 5(4) (six derivative evaluations per
+step, the last shared with the next step) replaces RK4; ``dt`` is only the first step's
+proposal. A step is accepted when every component's error estimate is within
+``rtol (1 + |y|)``, otherwise retried shorter (by ``max(0.2, 0.9 err^-1/5)``) but never
+shorter than ``dt`` (a step of ``dt`` is taken whatever its estimate: where the
+right-hand side switches with the state, as the lift direction of a near-vertical descent
+does, the error control would otherwise creep); the next proposal grows by up to 5x.
+Steps are shortened to land on output times, ``maxtim`` and time events exactly as with
+RK4, and crossings are found the same way, each trial step a Dormand-Prince step from the
+step's start, so events land as exactly. The default (``npc(2) = 1``, or unset) is
+fixed-step RK4.
 
 **Events.** Event 0 (the deck's first) fires at the start. Then the armed set is the
 *next primary event* (the first primary after the last primary fired) plus *one secondary
@@ -71,7 +72,13 @@ import numpy as np
 from numba import njit
 
 from mplcli._jit import loop_options
-from mplcli.engine.dynamics import derivs, initial_state, range_frame, resolve_tables
+from mplcli.engine.dynamics import (
+    derivs,
+    initial_state,
+    planet_constants,
+    range_frame,
+    resolve_tables,
+)
 from mplcli.engine.guidance import NCMD
 from mplcli.engine.layout import (
     EV_FIRED,
@@ -205,6 +212,7 @@ def fly_one(
     apply_event(0, values, asg_ptr, asg_slot, asg_op, asg_vcol, tas_ptr, tas_role, tas_tid, f, ti,
            y, False)  # fmt: skip
     resolve_tables(f, ti, pool)
+    planet_constants(f)
     nmax = 1
     for j in range(7):
         f[F_JN + 2 + j] = f[S_J2 + j]

@@ -127,7 +127,8 @@ S_NAVB, S_NAVS = S["navb1"], S["navs1"]
 STEER_AERO, STEER_EULER = 0, 2
 #: npc(2) codes: the integration method and, for the error-controlled ones, the relative
 #: tolerance per step (see :mod:`.integrator`).
-INTEGRATORS = {0: ("rk4", 0.0), 1: ("rk4", 0.0), 2: ("dp54", 1e-9), 3: ("dp54", 1e-8)}
+INTEGRATORS = {0: ("rk4", 0.0), 1: ("rk4", 0.0), 2: ("dp54", 1e-9), 3: ("dp54", 1e-8),
+               4: ("dp54", 1e-7), 5: ("dp54", 1e-6)}  # fmt: skip
 
 #: The first slot of each steering channel's four coefficients, in channel order.
 CHANNEL_SLOTS = (S_ALPPC, S_BETPC, S_BNKPC, S_ETAPC, S_YAWPC, S_PITPC, S_ROLPC)
@@ -162,7 +163,11 @@ F_SEG = F_TDIR + 3
 #: its value is that constant, bit for bit, at any time), the value, and the cosine and
 #: sine of the value in degrees (see :func:`.dynamics.resolve_channels`).
 F_CHC = F_SEG + 12
-NF = F_CHC + 4 * NCH
+#: The spheroid's constants of the geodetic conversion, ``e2``, ``ep2 rp`` and ``e2 re``
+#: (see :func:`.frames.geodetic_trig`), set once at the first event (the planet is a
+#: first-event input).
+F_GEO = F_CHC + 4 * NCH
+NF = F_GEO + 3
 
 # derivative evaluation levels: RK4 stages, criteria / monitors, full records
 LEVEL_STAGE, LEVEL_OUTPUTS, LEVEL_FULL = 0, 1, 2

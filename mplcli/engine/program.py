@@ -295,8 +295,8 @@ class _Compiler:
         }[k]
         if iv not in allowed:
             what = {
-                2: "integration method (0 or 1: RK4 at dt; 2, 3: Dormand-Prince 5(4) with "
-                "error control at relative tolerance 1e-9, 1e-8)",
+                2: "integration method (0 or 1: RK4 at dt; 2, 3, 4, 5: Dormand-Prince 5(4) "
+                "with error control at relative tolerance 1e-9, 1e-8, 1e-7, 1e-6)",
                 3: "velocity input (4 or 0)",
                 4: "position input (2 or 0)",
                 5: "atmosphere (6: tables, 0: none; or set atmos = 'glenn' / 'exponential')",

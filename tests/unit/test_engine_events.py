@@ -149,8 +149,8 @@ def test_compile_errors_name_the_problem() -> None:
     with pytest.raises(MplcliError, match="can only be set at the first event"):
         compile_deck(parse_text(deck("", "event = 2, 0.0, critr = 'time', value = 1.0, "
                                      "mu = 1.0,"), "t.inp"))  # fmt: skip
-    with pytest.raises(MplcliError, match="npc\\(2\\) = 5"):
-        compile_deck(parse_text(deck("npc(2) = 5,", "event = 2, 0.0, critr = 'time', "
+    with pytest.raises(MplcliError, match="npc\\(2\\) = 6"):
+        compile_deck(parse_text(deck("npc(2) = 6,", "event = 2, 0.0, critr = 'time', "
                                      "value = 1.0,"), "t.inp"))  # fmt: skip
     with pytest.raises(MplcliError, match="needs the tables atemt, prest"):
         compile_deck(parse_text(deck("npc(5) = 6,", "event = 2, 0.0, critr = 'time', "

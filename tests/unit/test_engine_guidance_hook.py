@@ -164,7 +164,8 @@ def test_bad_guidance_inputs_are_refused(bad: str, message: str) -> None:
         fly(deck)
 
 
-def test_a_law_code_runs_cycles_on_its_schedule_until_turned_off() -> None:
+@pytest.mark.parametrize("npc2", [1, 2], ids=["rk4", "dp54"])
+def test_a_law_code_runs_cycles_on_its_schedule_until_turned_off(npc2: int) -> None:
     # a law code no law answers: the cycles run (and are counted), nothing is commanded
     events = """
  $gendat
@@ -178,7 +179,7 @@ def test_a_law_code_runs_cycles_on_its_schedule_until_turned_off() -> None:
         " $gendat\n  event = 2, 0.0, critr = 'time', value = 5.0, endprb = 1,",
         events + " $gendat\n  event = 4, 0.0, critr = 'time', value = 5.0, endprb = 1,",
     )
-    result = fly_batch(parse_text(text, "cycles.inp"))
+    result = fly_batch(parse_text(text.replace("npc(2) = 1", f"npc(2) = {npc2}"), "cycles.inp"))
     # t = 1.05 + k / 4 for k = 0..9 (3.30 < 3.4), none after the law is turned off
     assert result.guidance_cycles.tolist() == [10]
 
@@ -321,3 +322,12 @@ def test_navigation_noise_statistics_and_threads() -> None:
     two = run_law(deck, threads=2, n=2)
     assert two["gm"] == out["gm"]
     assert sorted(map(tuple, two["seen"])) == sorted(map(tuple, out["seen"]))
+
+
+def test_the_deck_declares_as_many_law_parameters_as_the_laws_take() -> None:
+    from mplcli.deck.registry import VARIABLES
+    from mplcli.engine import guidance
+    from mplcli.engine import layout as L
+
+    assert VARIABLES["gpar"].size == guidance.NPAR == L.NPAR_G
+    assert VARIABLES["navb"].size == VARIABLES["navs"].size == 6
