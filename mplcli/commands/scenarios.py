@@ -73,6 +73,14 @@ def format_report(summary: dict[str, Any]) -> str:
     for part, p in summary["parts"].items():
         outcomes = ", ".join(f"{k} {v}" for k, v in p["outcomes"].items())
         lines.append(f"{part}: {outcomes}")
+    within = summary.get("within") or {}
+    if within:
+        goal = next(iter(within.values()))["within_m"]
+        lines += ["", f"converged, and converged within {goal:g} m of the target (the seed's "
+                  "goal; part 1 of the hover: its hover point):"]  # fmt: skip
+        for part, w in within.items():
+            lines.append(f"{part:<20} {w['converged']}/{w['states']} converged, "
+                         f"{w['within']}/{w['states']} within {goal:g} m")  # fmt: skip
     if summary.get("pso"):
         lines += [
             "",
@@ -172,6 +180,7 @@ def scenarios(
     names = _check(n, workers, only, output, pso)
     from mplcli.campaign.scenarios import run_study, summarize, summary_json
     from mplcli.handoff.states import load_states
+    from mplcli.mission.scenarios import convergence
     from mplcli.pipeline.io import write_bytes_atomic, write_text_atomic
     from mplcli.pipeline.progress import compile_notice
 
@@ -180,6 +189,7 @@ def scenarios(
     compile_notice(not quiet, compile_now=True)
     res = run_study(output, table, label, names, n, seed, n_workers, force, not quiet)
     summary = summarize(res.table, res.sample)
+    summary["within"] = convergence(res.table.to_dict("records"))
     summary["seed"] = seed
     summary["wall_s"] = round(res.seconds, 1)
     if pso:

@@ -11,8 +11,9 @@ Scenarios (bundled templates ``templates/scen_*.inp.j2``):
 - ``chute_thrust_plain``: the same deck from fixed first guesses (the heuristic off);
 - ``hover``: two decks chained, part 1 a gravity turn to a hover 500 m above the surface
   (the speed null, its altitude targeted; the range to the target minimized), part 2
-  from part 1's final state to the target on the thrusters (targeted to it); two rows,
-  ``hover1`` and ``hover2``;
+  from part 1's final state to the target on the thrusters, pointed relative to the
+  ground by relative Euler angles (targeted to it; first guesses from the hover's offset,
+  :func:`hover_guess`); two rows, ``hover1`` and ``hover2``;
 - ``oneturn``: the guided lifting parachute with one bank turn, nulled at an optimized
   time, then the baseline's gravity turn; the range to the target minimized.
 
@@ -21,8 +22,11 @@ conditions alone from the first guess (a feasible start, as POST users did by ha
 optimizes from there; a targeting deck is targeted. Each stage runs the deck's method
 (``srchm`` 4, projected gradient) and, when that does not converge, SQP (``srchm`` 5): a
 targeting from the same start, an optimization from the method's answer, followed by the
-deck's method again from SQP's answer (:func:`_search`); every trajectory flown counts in
-``flights``.
+deck's method again from SQP's answer (:func:`_search`); an optimization that converged
+only because no step improved it (``stalled``) is polished the same way, and the best
+converged answer kept (:func:`best_answer`); every trajectory flown counts in
+``flights``. :func:`convergence` counts the converged states and, apart, those within
+:data:`MISS_GOAL_M` of the target.
 
 Everything here returns data; nothing prints or writes files.
 """
@@ -31,7 +35,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Mapping
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, replace
 from typing import Any
 
@@ -177,6 +181,77 @@ def oneturn_guess(geo: Geometry) -> dict[str, float]:
     return {"t1": 20.0, "bank": math.copysign(30.0, geo.cross_m), "turn": 20.0}
 
 
+#: The hover deck's thrust tilt (deg) toward the target, the planet's ``go`` (m/s^2),
+#: engine 1's specific impulse (s; the weight flow is thrust / ispv), vacuum thrust and
+#: back-pressure loss near the surface (N), and the hover's height above the surface and
+#: event 3's (m): what :func:`hover_guess` uses.
+HOVER_TILT_DEG = 30.0
+GO = 3.718
+ISPV_S = 553.9
+THRUST_N = 2800.0
+BACK_PRESSURE_N = 120.0
+HOVER_HEIGHT_M = 500.0
+HOVER_EVENT3_M = 250.0
+
+
+def hover_guess(hover: Mapping[str, float]) -> dict[str, float]:
+    """First guesses of the hover deck's part 2 (``scen_hover2``) from the hover state.
+
+    Three phases, one per event of the deck. Until ``t2`` the thrust tilts
+    :data:`HOVER_TILT_DEG` toward the target (pitch: the tilt toward the south; roll -
+    180: toward the east) and its vertical part holds the descent rate; at a tilt
+    ``theta`` the lateral acceleration is then ``go tan theta``, so that a move of ``L``
+    takes ``2 t2`` with ``t2 = sqrt(L / (go tan theta))``. From ``t2`` it tilts as far
+    away to brake for as long, while the lander drops the 250 m to event 3; from there
+    the thrust stands up and brakes the descent to 2 m/s at the surface. The throttles
+    carry each phase's mean weight as the propellant burns. Rough by design: the
+    targeting does the rest.
+    """
+    north, east = tangent_offsets(
+        LATREFGD, LONREF, float(hover["gdlat"]), float(hover["long"]), SURFACE_M
+    )
+    n, e = float(north), float(east)
+    dist = math.hypot(n, e)
+    tilt = math.radians(HOVER_TILT_DEG)
+    t2 = min(max(math.sqrt(dist / (GO * math.tan(tilt))), 2.0), 60.0)
+    v0 = max(-float(hover["velr"]) * math.sin(math.radians(float(hover["gammar"]))), 0.0)
+    drop = HOVER_HEIGHT_M - HOVER_EVENT3_M
+    # phase 2's net downward acceleration and phase 3's net upward one, within 0.3 go
+    # either way (a short move leaves the drop to event 3 after t2)
+    down = min(max(2.0 * (drop - v0 * t2) / t2**2, -0.3 * GO), 0.3 * GO)
+    v3 = max(v0 + down * t2, 0.0)
+    brake = min(max((v3 * v3 - 4.0) / (2.0 * HOVER_EVENT3_M), -0.3 * GO), 0.3 * GO)
+    weight = float(hover["wgtsg"])
+
+    def throttle(accel_up: float, cos_tilt: float, seconds: float) -> tuple[float, float]:
+        """The throttle of a phase and the weight at its end."""
+        nonlocal weight
+        flow = weight * (1.0 + accel_up / GO) / (cos_tilt * ISPV_S)
+        mean = weight - 0.5 * seconds * flow
+        weight -= seconds * flow
+        eta = (mean * (1.0 + accel_up / GO) / cos_tilt + BACK_PRESSURE_N) / THRUST_N
+        return round(min(max(eta, 0.05), 1.5), 6), weight
+
+    eta1, _ = throttle(0.0, math.cos(tilt), t2)
+    eta2, _ = throttle(-down, math.cos(tilt), t2)
+    mean_speed = max(0.5 * (v3 + 2.0), 1.0)
+    eta3, _ = throttle(brake, 1.0, HOVER_EVENT3_M / mean_speed)
+    un, ue = (n / dist, e / dist) if dist > 0.0 else (0.0, 0.0)
+    south, eastward = -un * HOVER_TILT_DEG, ue * HOVER_TILT_DEG
+    return {
+        "eta1": eta1,
+        "pit1": round(south, 6),
+        "rol1": round(180.0 + eastward, 6),
+        "t2": round(t2, 6),
+        "eta2": eta2,
+        "pit2": round(-south, 6),
+        "rol2": round(180.0 - eastward, 6),
+        "eta3": eta3,
+        "pit3": 0.0,
+        "rol3": 180.0,
+    }
+
+
 # ------------------------------------------------------------------ decks
 
 
@@ -243,9 +318,11 @@ def _search(program: FlightProgram, spec: SearchSpec) -> list[tuple[str, SearchR
     """The deck's method, then SQP if it did not converge: a targeting from the same start
     (the method's end is where it failed), an optimization from the method's answer (the
     best point it found within the end conditions), and then the deck's method once more
-    from SQP's answer, which need not meet the end conditions."""
+    from SQP's answer, which need not meet the end conditions. An optimization that
+    converged only because no step improved it (``stalled``) is polished the same way."""
     out = [(spec.method_name, search(program, spec))]
-    if out[0][1].converged or spec.method == SQP:
+    done = out[0][1].converged and not (spec.cost is not None and out[0][1].stalled)
+    if done or spec.method == SQP:
         return out
     sqp = replace(spec, method=SQP)
     if spec.cost is None:
@@ -257,7 +334,7 @@ def _search(program: FlightProgram, spec: SearchSpec) -> list[tuple[str, SearchR
     sqp = _with_guesses(sqp, out[0][1].values)
     out.append((f"{sqp.method_name} (from the {spec.method_name}'s answer)",
                 search(program, sqp)))  # fmt: skip
-    if out[-1][1].converged:
+    if out[-1][1].converged and not out[-1][1].stalled:
         return out
     again = _with_guesses(spec, out[-1][1].values)
     return out + [(f"{spec.method_name} (after SQP)", search(program, again))]
@@ -281,9 +358,7 @@ def solve_deck(deck: Deck) -> Solved:
     flights = sum(r.flights for _, r in tried)
     iterations = sum(max(len(r.iterations) - 1, 0) for _, r in tried)
     final = [(m, r) for m, r in tried if r.spec.cost is not None or spec.cost is None]
-    stage, result = next(((m, r) for m, r in final if r.converged), final[-1])
-    if not result.converged:  # the best answer flown: feasible first, then the lowest cost
-        stage, result = min(final, key=lambda mr: _rank(mr[1]))
+    stage, result = best_answer(final)
     trajectory = fly(program, result.solution)
     wprop0 = float(program.values[program.column_of((deck.events[0].number, "wpropi", None))])
     return Solved(
@@ -296,6 +371,13 @@ def solve_deck(deck: Deck) -> Solved:
         trajectory.status,
         wprop0,
     )
+
+
+def best_answer(tried: list[tuple[str, SearchResult]]) -> tuple[str, SearchResult]:
+    """Of the stages that solved one problem, the answer: a converged one first, then one
+    within the end conditions, then the lowest cost."""
+    converged = [(m, r) for m, r in tried if r.converged]
+    return min(converged or tried, key=lambda mr: _rank(mr[1]))
 
 
 def _rank(result: SearchResult) -> tuple[float, float]:
@@ -395,8 +477,34 @@ def run_scenario(name: str, state: Mapping[str, float]) -> list[dict[str, Any]]:
     f = solved.final
     params = {k: float(f[k]) for k in STATE_PARAMS}
     params.update(wgtsg=float(f["weight"]), wpropi=float(f["wprop"]), time=float(f["time"]))
+    params.update(hover_guess(params))
     part2 = solve_deck(render_scenario(scen.templates[1], params, scen.parts[1]))
     return rows + [_row(name, scen.parts[1], part2, time.perf_counter() - t1, state)]
+
+
+#: The seed's goal for a precision landing: "within 100 meters of a specified location".
+MISS_GOAL_M = 100.0
+
+
+def convergence(rows: Iterable[Mapping[Any, Any]], within_m: float = MISS_GOAL_M) -> dict:
+    """Per part of the study's rows (:func:`run_scenario`'s): the states it was run on
+    (the hover's part 2 only where part 1 converged), how many converged (POST's test,
+    which an optimization meets wherever no step improves it), and how many of those
+    ended within ``within_m`` of the target (of the touchdown; of the hover point for
+    part 1). The two counts differ where the range to the target is minimized under end
+    conditions and a converged answer is a local one, or the propellant runs short."""
+    out: dict[str, dict[str, Any]] = {}
+    for r in rows:
+        if r["outcome"] == "not run":
+            continue
+        p = out.setdefault(str(r["part"]), {"states": 0, "converged": 0, "within": 0})
+        p["states"] += 1
+        if r["converged"]:
+            p["converged"] += 1
+            p["within"] += int(float(r["miss_m"]) <= within_m)
+    for p in out.values():
+        p["within_m"] = within_m
+    return out
 
 
 # ------------------------------------------------------------------ PSO on the same problem

@@ -5,6 +5,13 @@ points into rows of the program's values matrix and flies them with one kernel c
 (:func:`mplcli.engine.run_kernel`), then reads the cost and the dependent variables from
 the rows the engine records when each event fires. :func:`finite_differences` flies a point
 and its perturbed copies together: the gradients of one iteration are one batch.
+
+``wprop`` read at an event after the engine ran dry is the propellant it lacked, as a
+negative number: the weight flow of a thrust equal to the weight there (``weight /
+ispv(1)``) times the seconds between the cut-off and the event. Where the engine did not
+run dry it is the engine's ``wprop``. The engine's own value stays 0 once it is dry, so a
+search holding propellant at touchdown would see no derivative to restore it by; the
+deficit continues it through 0 (a burn a little too long lacks a little propellant).
 """
 
 from __future__ import annotations
@@ -15,6 +22,7 @@ import numpy as np
 
 from mplcli.engine import FlightProgram, run_kernel
 from mplcli.engine import layout as L
+from mplcli.engine.integrator import MISC_NAMES
 from mplcli.engine.result import target_offsets
 from mplcli.errors import MplcliError
 from mplcli.targeting.spec import SearchSpec
@@ -85,6 +93,20 @@ class Flyer:
             self._reads.append((numbers.index(number), name))
         self.flights = 0
         self.batches = 0
+        try:
+            self._isp = program.column_of((program.events[0].number, "ispv", 1))
+        except MplcliError:
+            self._isp = -1
+
+    def _deficit(self, rows: np.ndarray, misc: np.ndarray, values: np.ndarray) -> np.ndarray:
+        """The propellant (N) the engine lacked at each row's time (0 where it did not run
+        dry before it): see the module docstring."""
+        if self._isp < 0:
+            return np.zeros(len(rows))
+        cut = misc[:, MISC_NAMES.index("cutoff_time")]
+        late = np.nan_to_num(rows[:, L.OUTPUT_NAMES.index("time")] - cut, nan=0.0)
+        flow = rows[:, L.OUTPUT_NAMES.index("weight")] / values[:, self._isp]
+        return np.where(late > 0.0, flow * late, 0.0)
 
     def values(self, points: np.ndarray) -> np.ndarray:
         """The values matrix that flies ``points`` (shape ``(k, n)``)."""
@@ -110,6 +132,8 @@ class Flyer:
                 column = target_offsets(rows, result.misc)["horizontal"]
             else:
                 column = rows[:, L.OUTPUT_NAMES.index(name)]
+            if name == "wprop":
+                column = column - self._deficit(rows, result.misc, result.values)
             read[:, j] = np.where(fired, column, np.nan)
             for i in np.flatnonzero(~fired & ok):
                 label = self.program.events[e].label

@@ -50,9 +50,13 @@ tolerance. An optimization, at a point where they hold, when the cost changed by
 ``opttl`` in two iterations in a row (POST's test); when a line search finds no better
 point after such an iteration, or where the active conditions balance the cost's
 gradient (:data:`KKT_TOL`); or when a minimized range to the target is within ``opttl``
-of 0 (:data:`NONNEGATIVE`), the tip of a cone where no gradient test can tell. An
-optimization that ends outside the conditions answers with the best point it visited
-within them.
+of 0 (:data:`NONNEGATIVE`), the tip of a cone where no gradient test can tell. When
+:data:`MAX_FAILURES` line searches in a row, each :data:`SHRINK` times shorter, find no
+lower cost at a point within the conditions, the cost has changed by nothing in those
+iterations, which meets POST's test too; such an answer is marked ``stalled`` (see
+:class:`~.result.SearchResult`): nothing says it is a minimum, only that the search
+cannot improve it. An optimization that ends outside the conditions answers with the
+best point it visited within them.
 
 **Restart.** A descent that never met the conditions is restarted once from the first
 guess with every restoration residual halved (:data:`RESTART_AIM`): a continuation that
@@ -215,6 +219,7 @@ class _Attempt:
     x: np.ndarray
     ev: Evaluation
     iterations: int
+    stalled: bool = False
 
 
 def projected_gradient(tracker: Tracker) -> SearchResult:
@@ -235,12 +240,12 @@ def projected_gradient(tracker: Tracker) -> SearchResult:
     first = _descend(tracker, s, grad0, spec.max_iterations, 1.0)
     left = spec.max_iterations - first.iterations
     if first.outcome == CONVERGED or s.feasible(s.c(first.ev)[0]) or left < 1:
-        return tracker.result(first.outcome, first.message)
+        return tracker.result(first.outcome, first.message, first.stalled)
     tracker.record(x0, grad0.center, float(np.abs(s.z(x0) - s.z(first.x)).max()))
     second = _descend(tracker, s, grad0, left, RESTART_AIM)
     if second.outcome == CONVERGED or _merit(s, second.ev) <= _merit(s, first.ev):
         why = f"restarted from the first guess, aiming at {RESTART_AIM:g} of the residuals"
-        return tracker.result(second.outcome, f"{second.message} ({why})")
+        return tracker.result(second.outcome, f"{second.message} ({why})", second.stalled)
     tracker.record(first.x, first.ev, float(np.abs(s.z(first.x) - s.z(second.x)).max()))
     why = f"a restart from the first guess ended further from them: {second.outcome}"
     return tracker.result(first.outcome, f"{first.message} ({why})")
@@ -266,13 +271,15 @@ def _descend(tracker: Tracker, s: Scaled, grad: Gradient, budget: int, aim: floa
     # ends outside the end conditions
     kept: tuple[float, np.ndarray, Evaluation] | None = None
 
-    def end(outcome: str, message: str, used: int, ev: Evaluation | None = None) -> _Attempt:
+    def end(
+        outcome: str, message: str, used: int, ev: Evaluation | None = None, stall: bool = False
+    ) -> _Attempt:
         at, ev = x, grad.center if ev is None else ev
         if kept is not None and outcome != CONVERGED and not s.feasible(s.c(ev)[0]):
             _, at, ev = kept
             tracker.record(at, ev, float(np.abs(s.z(at) - s.z(x)).max()))
             message += "; the answer is the best point visited within the end conditions"
-        return _Attempt(outcome, message, at, ev, used)
+        return _Attempt(outcome, message, at, ev, used, stall)
 
     for it in range(budget):
         ev = grad.center
@@ -369,6 +376,11 @@ def _descend(tracker: Tracker, s: Scaled, grad: Gradient, budget: int, aim: floa
             if not feasible and blocked(z, c, dc, d.dz_r, d.active, s):
                 return end(INFEASIBLE, "no step within the bounds reduces the end "
                            "conditions' errors: " + tracker.worst(), it + 1)  # fmt: skip
+            if failures >= MAX_FAILURES and feasible and optimizing:
+                return end(CONVERGED, f"the end conditions hold and {failures} line searches "
+                           f"in a row, each {1 / SHRINK:g} times shorter, found no lower cost: "
+                           f"it changed by less than opttl = {spec.cost_tolerance:g} (not at "
+                           "all) in the last iterations", it + 1, stall=True)  # fmt: skip
             if failures >= MAX_FAILURES:
                 why = "no step improves the cost" if feasible else tracker.worst()
                 return end(STALLED, f"{failures} line searches in a row found no better "

@@ -40,7 +40,10 @@ class SearchResult:
 
     ``outcome`` is one of :data:`OUTCOMES`; ``message`` says why in one line. ``solution``
     maps each independent variable's key to its final value (the best point found, also
-    when not converged); ``cost`` and ``errors`` are taken there.
+    when not converged); ``cost`` and ``errors`` are taken there. ``stalled`` marks an
+    optimization that converged by POST's test only because no step improved its cost
+    any more (the cost changed by nothing in the last iterations), not because the cost
+    settled or its gradient balanced the end conditions: a point worth polishing.
     """
 
     spec: SearchSpec
@@ -53,6 +56,7 @@ class SearchResult:
     iterations: tuple[Iteration, ...]
     flights: int
     batches: int
+    stalled: bool = False
 
     @property
     def values(self) -> tuple[float, ...]:

@@ -4,6 +4,8 @@ SLSQP works in the scaled variables of :mod:`.problem` with the same finite-diff
 gradients as the projected gradient method: whenever it asks for derivatives at a point,
 the point's ``n`` perturbed trajectories are flown as one batch. A trajectory that fails
 inside SLSQP's line search ends the search (``trajectory failed``) at the last iterate.
+An optimization that ends outside the end conditions answers, like the projected
+gradient, with the best iterate (the lowest cost) that was within them, if any was.
 """
 
 from __future__ import annotations
@@ -81,14 +83,22 @@ def sequential_quadratic(tracker: Tracker) -> SearchResult:
         constraints.append({"type": "ineq", "fun": lambda z: -s.c(point(z))[0][ineq],
                             "jac": lambda z: -s.gradients(gradient(z))[1][ineq]})  # fmt: skip
     last = [s.z(x0)]
+    # the best iterate within the end conditions: (scaled cost, z)
+    kept: list[tuple[float, np.ndarray]] = []
+    if s.feasible(s.c(first.center)[0]):
+        kept.append((float(s.f(first.center)[0]), s.z(x0)))
 
     def callback(zk: np.ndarray) -> None:
         z = np.clip(np.asarray(zk, dtype=float), lo, hi)
         step = float(np.abs(z - last[0]).max())
         last[0] = z.copy()
         tracker.record(s.x(z), point(z), step)
-        if spec.cost is None and s.feasible(s.c(point(z))[0]):
+        feasible = s.feasible(s.c(point(z))[0])
+        if spec.cost is None and feasible:
             raise _Done
+        f = float(s.f(point(z))[0])
+        if feasible and (not kept or f < kept[0][0]):
+            kept[:] = [(f, z.copy())]
 
     try:
         res = minimize(
@@ -132,4 +142,8 @@ def sequential_quadratic(tracker: Tracker) -> SearchResult:
     message = f"SLSQP: {res.message}"
     if outcome != CONVERGED and tracker.worst():
         message += f"; {tracker.worst()}"
+    if outcome != CONVERGED and not feasible and kept:
+        z_best = kept[0][1]
+        tracker.record(s.x(z_best), point(z_best), float(np.abs(z_best - z).max()))
+        message += "; the answer is the best iterate within the end conditions"
     return tracker.result(outcome, message)

@@ -52,7 +52,9 @@ class Tracker:
             why = "a perturbed trajectory of the first guess fails both ways"
         return self.result(TRAJECTORY_FAILED, why)
 
-    def result(self, outcome: str, message: str) -> SearchResult:
+    def result(self, outcome: str, message: str, stalled: bool = False) -> SearchResult:
+        """The search's answer at the current point (``stalled``: see
+        :class:`~.result.SearchResult`)."""
         last = self.iterations[-1] if self.iterations else None
         return SearchResult(
             spec=self.spec,
@@ -67,6 +69,7 @@ class Tracker:
             iterations=tuple(self.iterations),
             flights=self.flyer.flights,
             batches=self.flyer.batches,
+            stalled=stalled and outcome == CONVERGED,
         )
 
     def worst(self) -> str:

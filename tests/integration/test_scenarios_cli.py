@@ -55,6 +55,13 @@ def test_scenarios_end_to_end_on_three_states(tmp_path: Path) -> None:
     assert summary["parts"]["hover2"]["seed"]["converged"].startswith("180")
     report = (out / "report.txt").read_text()
     assert "baseline" in report and "180 of 234" in report
+    # converged, and converged within the seed's 100 m, counted from the table
+    within = summary["within"]["hover2"]
+    ran = table[(table["part"] == "hover2") & (table["outcome"] != "not run")]
+    assert within["states"] == len(ran) and within["converged"] == int(ran["converged"].sum())
+    close = ran["converged"] & (ran["miss_m"] <= 100.0)
+    assert within["within"] == int(close.sum())
+    assert f"{within['within']}/{within['states']} within 100 m" in report
     assert (out / "baseline_ellipse.png").read_bytes()[:4] == b"\x89PNG"
     assert (out / "baseline_propellant.png").is_file()
     # a second run resumes everything: nothing is flown again

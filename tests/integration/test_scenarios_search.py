@@ -1,11 +1,15 @@
 """The scenario decks solved by the search on a bundled handoff state (issue 14, items 3
 and 5): the baseline targeted by the projected gradient alone, on a state where it used
 to stall at the fold of the touchdown speed; the hover targeted at its speed null 500 m
-above the surface. Each answer is flown again and checked against the seed's conditions.
+above the surface, and part 2 from there to the target on a thrust pointed relative to
+the ground. Each answer is flown again and checked against the seed's conditions.
 """
 
 from __future__ import annotations
 
+import math
+
+import numpy as np
 import pytest
 
 from mplcli.engine import compile_deck, fly
@@ -14,6 +18,7 @@ from mplcli.mission.scenarios import (
     STATE_PARAMS,
     SURFACE_M,
     render_scenario,
+    run_scenario,
     scenario_params,
     solve_deck,
 )
@@ -53,3 +58,36 @@ def test_the_hover_is_reached_500_m_above_the_surface(state: dict) -> None:
     assert abs(hover["ur"]) <= 1.0 and abs(hover["vr"]) <= 1.0
     assert 0.5 <= hover["wr"] <= 1.5 and hover["wprop"] >= 149.0
     assert solved.status == "ok"
+
+
+#: A hover 500 m above the surface near the target, as part 1 ends.
+HOVER = {"gdalt": 3000.0, "azvelr": 72.6, "gammar": -75.0, "gdlat": -15.8397,
+         "long": 93.7976, "velr": 1.0, "wgtsg": 1560.0, "wpropi": 270.0}  # fmt: skip
+
+
+def test_a_tilted_thrust_from_the_hover_accelerates_the_lander_along_the_tilt() -> None:
+    # roll 200 (thrust tilted 20 deg toward the east, Euler steering): the east ground
+    # speed grows at thrust sin(20 deg) / mass, the north speed does not move; with the
+    # aero-angle steering this tilt left the ground speed at the wind's
+    params = dict(HOVER, eta1=0.62, pit1=0.0, rol1=200.0, t2=20.0)
+    deck = render_scenario("scen_hover2", params)
+    trajectory = fly(compile_deck(flight_deck(deck)), {})
+    c = trajectory.columns
+    phase = (c["event"] == 1) & (c["time"] - c["time"][0] <= 20.0)
+    t, vr, ur = c["time"][phase], c["vr"][phase], c["ur"][phase]
+    mass = c["weight"][phase] / 3.718
+    expected = np.trapezoid(c["thrust"][phase] * math.sin(math.radians(20.0)) / mass, t)
+    assert vr[-1] - vr[0] == pytest.approx(expected, rel=0.03)
+    assert expected > 15.0  # a real lateral move, not the wind's drift
+    assert abs(ur[-1] - ur[0]) < 0.02 * expected
+
+
+def test_the_hover_part_2_lands_on_the_target(state: dict) -> None:
+    rows = run_scenario("hover", state)
+    part1, part2 = rows
+    assert part1["converged"]
+    assert part2["converged"], part2["outcome"]
+    assert abs(part2["north_m"]) <= 21.0 and abs(part2["east_m"]) <= 21.0
+    assert 0.09 <= part2["ur"] <= 2.11 and 0.09 <= part2["vr"] <= 2.11
+    assert abs(part2["wr"] - 2.0) <= 0.05
+    assert part2["final_gdalt"] == pytest.approx(SURFACE_M, abs=1.0)

@@ -12,16 +12,29 @@ import pytest
 from mplcli.campaign.scenarios import ellipse_km, sample_states
 from mplcli.deck.render import render_text
 from mplcli.errors import MplcliError
+from mplcli.mission import scenarios
 from mplcli.mission.scenarios import (
     CARRY_M,
+    GO,
+    HOVER_TILT_DEG,
     SCENARIOS,
     Geometry,
     first_guess,
     geometry,
+    hover_guess,
     render_scenario,
     scenario_params,
 )
-from mplcli.targeting import search_spec
+from mplcli.targeting import (
+    CONVERGED,
+    Condition,
+    Cost,
+    Independent,
+    Iteration,
+    SearchResult,
+    SearchSpec,
+    search_spec,
+)
 
 NOMINAL = {
     "gdalt": 13247.23925,
@@ -45,10 +58,10 @@ HOVER = {
 # (template, independents, conditions, cost event or None)
 DECKS = [
     ("scen_baseline", NOMINAL, 6, 7, None),
-    ("scen_chute_thrust", NOMINAL, 15, 7, 7.0),
+    ("scen_chute_thrust", NOMINAL, 15, 8, 7.0),
     ("scen_hover1", NOMINAL, 6, 5, 6.0),
-    ("scen_hover2", HOVER, 10, 9, None),
-    ("scen_oneturn", NOMINAL, 9, 7, 499.0),
+    ("scen_hover2", HOVER, 10, 10, None),
+    ("scen_oneturn", NOMINAL, 9, 8, 499.0),
 ]
 
 
@@ -155,3 +168,100 @@ def test_ellipse_extent_of_a_known_rectangle() -> None:
     north = np.array([0.0, 0.0, 2000.0, 2000.0])
     east = np.array([0.0, 6000.0, 0.0, 6000.0])
     assert ellipse_km(north, east) == (6.0, 2.0)
+
+
+def _result(spec: SearchSpec, outcome: str, cost: float, stalled: bool = False) -> SearchResult:
+    solution = {spec.independents[0].key: 0.0}
+    first = (Iteration(0, cost, (0.0,), 0.0, 1),)
+    return SearchResult(spec, outcome == CONVERGED, outcome, outcome, solution, cost, (0.0,),
+                        first, 1, 1, stalled)  # fmt: skip
+
+
+def test_a_stalled_optimization_is_polished_and_the_best_answer_kept(monkeypatch) -> None:
+    spec = SearchSpec(
+        method=4,
+        independents=(Independent((1.0, "x", None), 0.0, -1.0, 1.0),),
+        conditions=(Condition("wr", 2.0, 2.0, 0.05),),
+        cost=Cost("dprng1", 2.0, -1),
+    )
+    answers = {4: [_result(spec, CONVERGED, 900.0, stalled=True),
+                   _result(spec, CONVERGED, 0.3, stalled=True)],
+               5: [_result(spec, "iteration limit", 2.0)]}  # fmt: skip
+    methods: list[int] = []
+
+    def fake(program: object, s: SearchSpec) -> SearchResult:
+        methods.append(s.method)
+        return answers[s.method].pop(0)
+
+    monkeypatch.setattr(scenarios, "search", fake)
+    tried = scenarios._search(None, spec)  # type: ignore[arg-type]
+    assert methods == [4, 5, 4]  # the stalled answer polished by SQP, then PGA again
+    stage, best = scenarios.best_answer(tried)
+    assert best.cost == 0.3 and stage == "projected gradient (after SQP)"
+    # an optimization whose cost settled is not polished
+    methods.clear()
+    answers[4] = [_result(spec, CONVERGED, 900.0)]
+    assert len(scenarios._search(None, spec)) == 1 and methods == [4]  # type: ignore[arg-type]
+
+
+def test_the_touchdown_decks_keep_a_newton_of_propellant() -> None:
+    # the engine cuts when the propellant runs out: the thrusting decks hold at least 1 N
+    # at touchdown as an end condition, where the search can see it
+    for template, touchdown in (("scen_chute_thrust", 7.0), ("scen_oneturn", 499.0)):
+        spec = search_spec(render_scenario(template, NOMINAL))
+        assert spec is not None
+        (left,) = [c for c in spec.conditions if c.name == "wprop"]
+        assert left.event == touchdown and left.kind == 1
+        assert left.target - left.tolerance == 1.0
+
+
+def test_the_hover_guess_tilts_the_thrust_toward_the_target_then_brakes() -> None:
+    north_of = dict(HOVER, gdlat=-15.8384 + 1000.0 / 3_376_000.0 * 180.0 / math.pi,
+                    long=93.8023)  # fmt: skip
+    g = hover_guess(north_of)  # 1 km north of the target: tilt south, no east tilt
+    assert g["pit1"] == pytest.approx(HOVER_TILT_DEG, abs=0.1)
+    assert g["rol1"] == pytest.approx(180.0, abs=0.1)
+    assert g["pit2"] == pytest.approx(-g["pit1"]) and g["rol2"] == pytest.approx(180.0, abs=0.1)
+    assert (g["pit3"], g["rol3"]) == (0.0, 180.0)
+    # half the move accelerating at go tan(tilt): t2 = sqrt(L / (go tan tilt))
+    accel = GO * math.tan(math.radians(HOVER_TILT_DEG))
+    assert g["t2"] == pytest.approx(math.sqrt(1000.0 / accel), rel=0.01)
+    west_of = dict(HOVER, gdlat=-15.8384, long=93.8023 - 0.02)  # the target lies east
+    w = hover_guess(west_of)
+    assert w["rol1"] == pytest.approx(180.0 + HOVER_TILT_DEG, abs=0.1)
+    assert w["pit1"] == pytest.approx(0.0, abs=0.1) and w["rol2"] < 180.0
+    # the vertical thrust carries the weight during the tilted phase, give or take the
+    # settling to event 3
+    lift = (g["eta1"] * 2800.0 - 120.0) * math.cos(math.radians(HOVER_TILT_DEG))
+    assert lift == pytest.approx(HOVER["wgtsg"], rel=0.05)
+
+
+def test_the_hover_deck_steers_the_thrust_by_euler_angles() -> None:
+    deck = render_scenario("scen_hover2", HOVER)
+    spec = search_spec(deck)
+    assert spec is not None
+    names = {u.key[1] for u in spec.independents}
+    assert {"pitpc", "rolpc", "etapc"} <= names and not names & {"alppc", "betpc"}
+
+
+def test_convergence_counts_converged_and_within_the_goal_apart() -> None:
+    def row(part: str, converged: bool, miss: float, outcome: str = "x") -> dict:
+        return {"part": part, "converged": converged, "miss_m": miss, "outcome": outcome}
+
+    rows = [row("hover1", True, 50.0), row("hover1", True, 500.0), row("hover1", False, 5.0),
+            row("hover2", False, float("nan"), "not run"), row("hover2", True, 100.0)]  # fmt: skip
+    out = scenarios.convergence(rows)
+    assert out["hover1"] == {"states": 3, "converged": 2, "within": 1, "within_m": 100.0}
+    assert out["hover2"] == {"states": 1, "converged": 1, "within": 1, "within_m": 100.0}
+    assert scenarios.convergence(rows, within_m=10.0)["hover2"]["within"] == 0
+
+
+@pytest.mark.parametrize("metres", [0.0, 30.0, 300.0, 3000.0, 30_000.0])
+def test_the_hover_guess_renders_within_the_decks_bounds_at_any_distance(metres: float) -> None:
+    # a deck whose first guess lies outside its bounds is a deck error: a hover on the
+    # target, or far from it, must still render
+    hover = dict(HOVER, gdlat=-15.8384 + metres / 3_376_000.0 * 180.0 / math.pi, long=93.8023)
+    deck = render_scenario("scen_hover2", dict(hover, **hover_guess(hover)))
+    spec = search_spec(deck)
+    assert spec is not None
+    assert all(u.lower <= u.guess <= u.upper for u in spec.independents)

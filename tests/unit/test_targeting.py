@@ -324,3 +324,32 @@ def test_radians_with_ifdeg_zero() -> None:
     assert result.converged
     assert result.spec.conditions[0].target == pytest.approx(1.0)
     assert result.values[0] == pytest.approx(speed_for_range(1.0, 45.0), rel=1e-6)
+
+
+@pytest.mark.parametrize("method", METHODS)
+def test_propellant_is_targeted_from_a_burn_that_runs_dry(method: int) -> None:
+    # 1855 N of propellant at 3000 / 300 = 10 N/s runs dry after 185.5 s; from a 200 s
+    # burn the engine's wprop is 0 and flat, but the search reads the deficit, so it
+    # finds the burn that leaves 500 N: (1855 - 500) / 10 = 135.5 s
+    text = burn(
+        "  srchm = 4, indvr = 'value', indph = 2, u = 200.0, umin = 1.0, umax = 300.0,\n"
+        "  depvr = 'wprop', depph = 2, depval = 500.0, deptl = 1e-6,"
+    ).replace("value = 20.0, iengmf(1) = 0", "value = 200.0, iengmf(1) = 0")
+    _, _, result = solve(text, method)
+    assert result.converged, result.message
+    assert result.values[0] == pytest.approx(135.5, rel=1e-6)
+
+
+def test_wprop_after_the_engine_ran_dry_reads_as_the_propellant_lacked() -> None:
+    text = burn(
+        "  srchm = 4, indvr = 'value', indph = 2, u = 200.0, umin = 1.0, umax = 300.0,\n"
+        "  depvr = 'wprop', depph = 2, depval = 0.0, deptl = 1.0,"
+    ).replace("value = 20.0, iengmf(1) = 0", "value = 200.0, iengmf(1) = 0")
+    deck = parse_text(text, "dry.inp")
+    spec = search_spec(deck)
+    assert spec is not None
+    flyer = Flyer(compile_deck(flight_deck(deck)), spec)
+    ev = flyer.fly(np.array([[200.0], [100.0]]))
+    # dry at 185.5 s: 14.5 s short at the weight left, 3710 - 1855 N, over ispv = 300 s
+    assert ev.values[0, 0] == pytest.approx(-(3710.0 - 1855.0) / 300.0 * 14.5, rel=1e-6)
+    assert ev.values[1, 0] == pytest.approx(1855.0 - 1000.0, rel=1e-9)  # not dry: wprop

@@ -1,7 +1,8 @@
 """The projected gradient method on analytic problems it used to fail (issue 14, items 3
 and 5): a braked descent targeted short of its fold, a band restored to its centre, an
-optimum followed along a curved condition, a distance minimized to its cone's tip; and
-the pieces: the band widths and the restoration residuals.
+optimum followed along a curved condition, a distance minimized to its cone's tip, a
+kink no step improves (POST's test met, marked stalled); SQP's answer when it ends
+outside the conditions; and the pieces: the band widths and the restoration residuals.
 
 The problems are flown by :class:`AnalyticFlyer`, which evaluates closed-form outputs in
 place of trajectories, so each answer is known exactly.
@@ -18,6 +19,7 @@ import pytest
 from mplcli.targeting import (
     CONVERGED,
     PROJECTED_GRADIENT,
+    SQP,
     Condition,
     Cost,
     Independent,
@@ -27,6 +29,7 @@ from mplcli.targeting import (
 from mplcli.targeting.evaluate import Evaluation
 from mplcli.targeting.pga import projected_gradient, residuals
 from mplcli.targeting.problem import Scaled
+from mplcli.targeting.sqp import sequential_quadratic
 from mplcli.targeting.tracker import Tracker
 
 Output = Callable[[np.ndarray], float]
@@ -212,3 +215,64 @@ def test_an_infeasible_end_returns_the_best_point_within_the_conditions() -> Non
     assert result.errors[0] <= 1e-6
     assert result.values[0] >= 1.0 - 1e-6
     assert result.converged and result.values[0] == pytest.approx(1.0, abs=1e-5)
+
+
+def test_a_feasible_point_no_step_improves_meets_posts_test_and_is_marked_stalled() -> None:
+    # minimize 1 + |x - 1| from its kink x = 1: the forward difference says the cost
+    # falls toward smaller x, where every step raises it; three line searches, each
+    # shorter, fail: the cost changed by nothing, so POST's opttl test holds there, and
+    # the answer says that nothing but the failed steps vouches for it
+    spec = SearchSpec(
+        method=PROJECTED_GRADIENT,
+        independents=(var("x", 1.0, -10.0, 10.0, 1e-6),),
+        cost=Cost("f", 1.0, -1),
+    )
+    result = solve(spec, [], lambda p: 1.0 + abs(float(p[0]) - 1.0))
+    assert result.outcome == CONVERGED and result.stalled, result.message
+    assert result.values == (1.0,)
+    assert all(it.step == 0.0 for it in result.iterations)  # no step was ever taken
+
+
+def test_an_optimum_the_cost_settles_at_is_not_marked_stalled() -> None:
+    # minimize (x - 2)^2 + 1: the steps settle the cost (POST's test), no stall
+    spec = SearchSpec(
+        method=PROJECTED_GRADIENT,
+        independents=(var("x", -3.0, -10.0, 10.0, 1e-7),),
+        cost=Cost("f", 1.0, -1),
+        max_iterations=60,
+    )
+    result = solve(spec, [], lambda p: (float(p[0]) - 2.0) ** 2 + 1.0)
+    assert result.outcome == CONVERGED and not result.stalled, result.message
+    assert result.values[0] == pytest.approx(2.0, abs=1e-2)
+
+
+def test_an_infeasible_stall_is_not_converged() -> None:
+    # a condition that no variable moves (x + 5 = 0 within 0.1, with x held in [0, 1]):
+    # the search cannot meet it; it never reports convergence
+    spec = SearchSpec(
+        method=PROJECTED_GRADIENT,
+        independents=(var("x", 0.5, 0.0, 1.0, 1e-6),),
+        conditions=(Condition("c", 1.0, 0.0, 0.1),),
+        cost=Cost("f", 1.0, -1),
+    )
+    result = solve(spec, [lambda p: float(p[0]) + 5.0], lambda p: float(p[0]))
+    assert not result.converged and not result.stalled
+
+
+def test_sqp_ending_outside_the_conditions_answers_with_its_best_iterate_within_them() -> None:
+    # minimize x subject to sqrt(x) >= 1 from x = 4: the linearized condition (concave)
+    # lets SLSQP's first step overshoot to x = 0, where the condition fails; stopped
+    # there by maxitr, its answer is the best point it met within the condition
+    spec = SearchSpec(
+        method=SQP,
+        independents=(var("x", 4.0, 0.0, 10.0, 1e-7),),
+        conditions=(Condition("y", 1.0, 1.0, 1e-3, 1),),
+        cost=Cost("x", 1.0, -1),
+        max_iterations=1,
+    )
+    flyer = AnalyticFlyer(spec, [lambda p: math.sqrt(max(float(p[0]), 0.0))], lambda p: float(p[0]))
+    result = sequential_quadratic(Tracker(flyer))  # type: ignore[arg-type]
+    assert not result.converged
+    assert any(it.errors[0] > 1e-3 for it in result.iterations)  # it did leave them
+    assert result.errors[0] <= 1e-3 and math.sqrt(result.values[0]) >= 1.0 - 1e-3
+    assert result.cost == pytest.approx(result.values[0])
