@@ -211,9 +211,9 @@ def closedloop_table(runs: Path) -> str | None:
     if not reports:
         return None
     lines = [machine(), "",
-             "| run | guidance | cases | navigation | ≤ 100 m | ≤ 10 m | ≤ 1 m/s | ≤ 10 m "
-             "and ≤ 1 m/s | median miss | 99 % | worst | propellant mean, max (N) |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|"]  # fmt: skip
+             "| run | guidance | fire-wire | cases | navigation | ≤ 100 m | ≤ 10 m | ≤ 1 m/s "
+             "| ≤ 10 m and ≤ 1 m/s | median miss | 99 % | worst | propellant mean, max (N) |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]  # fmt: skip
     for path in reports:
         r = json.loads(path.read_text(encoding="utf-8"))
         manifest = json.loads((path.parent / "manifest.json").read_text(encoding="utf-8"))
@@ -222,8 +222,15 @@ def closedloop_table(runs: Path) -> str | None:
             if "[" in name:
                 continue  # a --compare guidance: its own directory has its row
             m, prop = g["miss_m"], g["propellant_used_n"]
+            gm = path.parent / "guidance" / name / "manifest.json"
+            params = (json.loads(gm.read_text(encoding="utf-8")).get("identity", {})
+                      .get("params", {}) if gm.is_file() else {})  # fmt: skip
+            fire = ("controls' t1" if "firewire_s" not in params
+                    else f"{params['firewire_s']:g} s")  # fmt: skip
+            if name == "open":
+                fire = "controls' t1"
             lines.append(
-                f"| {path.parent.name} | {name} | {g['cases']} | {nav} "
+                f"| {path.parent.name} | {name} | {fire} | {g['cases']} | {nav} "
                 f"| {g['percent_within_100m']:.1f} % | {g['percent_within_10m']:.1f} % "
                 f"| {g['percent_at_most_1mps']:.1f} % | {g['percent_within_10m_and_1mps']:.1f} % "
                 f"| {m['median']:.1f} m | {m['p99']:.0f} m | {m['max']:.0f} m "
