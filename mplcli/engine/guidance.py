@@ -41,6 +41,7 @@ from mplcli.engine.layout import (
     O_ETA,
     O_THRUST,
     O_WEIGHT,
+    O_WPROP,
     S_ALTREF,
     S_GO,
     S_LATREF,
@@ -108,6 +109,9 @@ LAW_POWERED = 2
     G_PW_T, G_PW_TFINAL, G_PW_SEARCHES, G_PW_BRAKES, G_PW_POS, G_PW_POS1, G_PW_POS2, G_PW_LIT,
 ) = range(16, 31)  # fmt: skip
 #: (G_PW_POS .. G_PW_POS + 2: the smoothed planet-fixed position)
+#: powered: the weight at the last cycle (N) and the measured propellant flow per unit
+#: throttle (N/s)
+G_PW_WLAST, G_PW_FLOW = 31, 15
 
 DEG = math.pi / 180.0
 #: Parafoil predictor: step (s), most steps, density scale height (m), and the share of
@@ -123,8 +127,22 @@ LD_BANK_DEG = 5.0
 #: allowance for a lift-to-drag ratio or density off the assumed ones: a surplus can be
 #: burnt after the commit, a deficit cannot be made up).
 COMMIT_SHARE = 0.15
-#: Final segment: the fastest horizontal approach the PD law commands (m/s).
+#: Final segment: the horizontal approach speed the PD law commands near the target
+#: (m/s); farther off it may go up to :data:`FINAL_TRANSIT_MPS`, as fast as it can brake
+#: at :data:`FINAL_BRAKE_MPS2` within :data:`FINAL_OFFSET_M` of the target (a long
+#: transit at a crawl hovers the propellant away).
 FINAL_VMAX_MPS = 3.0
+FINAL_TRANSIT_MPS = 10.0
+FINAL_BRAKE_MPS2 = 1.0
+#: Final segment: the height (m) allowed beyond the navigated one when the propellant left
+#: is budgeted (for the down-navigation bias), and the share of the propellant's hover time
+#: (propellant left over the measured flow) budgeted.
+FUEL_HEIGHT_M = 0.0
+FUEL_SHARE = 0.97
+#: Final segment: once the propellant budget needs this share of the final rate, or the
+#: transit to the target and the descent left after it would outlast the budgeted
+#: propellant, the horizontal chase stops (the touchdown is then vertical, wherever it is).
+FUEL_STOP_SHARE = 0.8
 #: Powered law: the share of each position fix taken into the smoothed position per cycle
 #: (the velocity, a hundred times less noisy, carries it between fixes).
 NAV_GAIN = 0.05
@@ -479,7 +497,12 @@ def powered_law(
     is at the final height; there the descent
     rate is held by a proportional law (slowed to a hover while a horizontal offset or
     speed remains, down to :data:`FINAL_MIN_SHARE` of it: :data:`FINAL_OFFSET_M`,
-    :data:`FINAL_SPEED_MPS`) and the horizontal offset by a PD law. The navigated position
+    :data:`FINAL_SPEED_MPS`) and the horizontal offset by a PD law (its speed capped at
+    :data:`FINAL_VMAX_MPS` near the target, up to :data:`FINAL_TRANSIT_MPS` far from it),
+    within a propellant budget: the descent is sped up to what the propellant left pays
+    for, and the offset is given up when its transit would outlast the propellant
+    (:data:`FUEL_SHARE`, :data:`FUEL_HEIGHT_M`, :data:`FUEL_STOP_SHARE`; the flow is
+    measured from the weight). The navigated position
     is smoothed by a complementary filter (:data:`NAV_GAIN`): it follows the navigated
     velocity and is pulled toward each position fix. The thrust
     vector (mass from the measured weight) is limited to the tilt cone, then to the
@@ -578,21 +601,59 @@ def powered_law(
     else:
         if gm[G_PW_PHASE] == 0.0:
             gm[G_PW_TFINAL] = t
-        # PD on the offset, as a velocity command capped at FINAL_VMAX_MPS
+        # the propellant budget: the rate that reaches the ground (the navigated height
+        # plus FUEL_HEIGHT_M) on FUEL_SHARE of the propellant left at the measured flow
+        # (the flow at the hover throttle: the measured flow per unit throttle times it)
+        flow = gm[G_PW_FLOW] * (mass * g + loss) / tvac
+        need = 0.0
+        left = math.inf
+        hgo = h + FUEL_HEIGHT_M
+        if flow > 0.0:
+            left = FUEL_SHARE * o[O_WPROP] / flow
+            need = hgo / left if left > 0.0 else math.inf
+        # PD on the offset, as a velocity command capped at FINAL_VMAX_MPS near the target
+        # and up to FINAL_TRANSIT_MPS far from it (what brakes within FINAL_OFFSET_M)
         kd = gpar[PW_KD]
         cn = -gpar[PW_KP] / kd * rn
         ce = -gpar[PW_KP] / kd * re_
         cv = math.sqrt(cn * cn + ce * ce)
-        if cv > FINAL_VMAX_MPS:
-            cn *= FINAL_VMAX_MPS / cv
-            ce *= FINAL_VMAX_MPS / cv
+        off = math.sqrt(rn * rn + re_ * re_) - FINAL_OFFSET_M
+        vcap = math.sqrt(2.0 * FINAL_BRAKE_MPS2 * off) if off > 0.0 else 0.0
+        if vcap < FINAL_VMAX_MPS:
+            vcap = FINAL_VMAX_MPS
+        if vcap > FINAL_TRANSIT_MPS:
+            vcap = FINAL_TRANSIT_MPS
+        # the transit to the target: accelerate and brake at FINAL_BRAKE_MPS2, cruising at
+        # FINAL_TRANSIT_MPS when the offset is long enough
+        dist = off if off > 0.0 else 0.0
+        if dist * FINAL_BRAKE_MPS2 < FINAL_TRANSIT_MPS * FINAL_TRANSIT_MPS:
+            transit = 2.0 * math.sqrt(dist / FINAL_BRAKE_MPS2)
+        else:
+            transit = dist / FINAL_TRANSIT_MPS + FINAL_TRANSIT_MPS / FINAL_BRAKE_MPS2
+        # a fast transit holds its height (below), so the whole descent comes after it
+        if need >= FUEL_STOP_SHARE * vf or transit + hgo / vf > left:
+            vcap = 0.0  # no propellant to reach the target: touch down vertically here
+        if cv > vcap:
+            sc = vcap / cv if cv > 0.0 else 0.0
+            cn *= sc
+            ce *= sc
         an = kd * (cn - vn)
         ae = kd * (ce - ve)
         # descend at the final rate once over the target; hold height while a horizontal
         # offset (m) or speed (m/s) remains, so the touchdown is vertical
         hh = (rn * rn + re_ * re_) / (FINAL_OFFSET_M * FINAL_OFFSET_M)
         hv = (vn * vn + ve * ve) / (FINAL_SPEED_MPS * FINAL_SPEED_MPS)
+        if vcap == 0.0:
+            hh = 0.0  # the offset is given up: only the speed holds the descent
         rate = vf * (FINAL_MIN_SHARE + (1.0 - FINAL_MIN_SHARE) / (1.0 + hh + hv))
+        fast = FINAL_VMAX_MPS + FINAL_SPEED_MPS
+        if vcap > FINAL_VMAX_MPS or vn * vn + ve * ve > fast * fast:
+            # faster than the approach speed: hold the height (the true height is not known
+            # to the down-navigation bias: a touchdown in a fast transit is a crash); the
+            # propellant budget below still brings it down in time
+            rate = 0.0  # (the transit was budgeted with the whole descent after it)
+        elif need > rate:
+            rate = need if need < vf else vf
         ad = gpar[PW_KV] * (rate - vd) - g
         tgo = 0.0
     # thrust vector: the tilt cone first, then the throttle range
@@ -640,6 +701,14 @@ def powered_law(
     for k in range(C_ETA, NCMD):
         cmd_set[k] = 1
     tilt = math.atan2(math.sqrt(tn * tn + te * te), tu) / DEG if mag > 0.0 else 0.0
+    # the propellant flow per unit throttle, measured from the weight over the last cycle
+    # at the throttle then in force (the engine burns from the first cycle)
+    if gm[G_PW_N] > 0.0 and dt > 0.0 and o[O_ETA] > 0.0:
+        meas = (gm[G_PW_WLAST] - o[O_WEIGHT]) / dt / o[O_ETA]
+        if meas > 0.0:
+            fl = gm[G_PW_FLOW]
+            gm[G_PW_FLOW] = meas if fl <= 0.0 else fl + 0.1 * (meas - fl)
+    gm[G_PW_WLAST] = o[O_WEIGHT]
     gm[G_PW_N] += 1.0
     gm[G_PW_TGO] = tgo
     gm[G_PW_PHASE] = phase

@@ -135,6 +135,16 @@ def test_lateral_offset_of_200_m_is_nulled():
     assert t.touchdown_speed_mps <= 1.0
 
 
+def test_a_large_offset_at_the_final_height_is_flown_on_the_propellant_left():
+    """At the final height 150 m from the target with 120 N of propellant: crawling at the
+    offset used to hold the descent up until the tanks ran dry (a fall); the law crosses
+    only what the propellant left pays for and touches down softly before it runs out."""
+    text = powered_deck(22.0, north=150.0).replace("wpropi = 372.0", "wpropi = 120.0")
+    t = _landing(text)
+    assert t.propellant_used_n < 120.0
+    assert t.touchdown_speed_mps <= 1.0
+
+
 def test_thrust_stays_within_its_limits():
     """Read back from the records: the throttle within [eta_min, 1] while the engine
     burns, the thrust's tilt (from the flown attitude) within the tilt limit."""

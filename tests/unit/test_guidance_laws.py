@@ -63,14 +63,16 @@ def _gpar(spec, **values) -> np.ndarray:
     return g
 
 
-def _fly_powered(north, east, height, v_ned=(0.0, 0.0, 0.0), weight=1660.6, hz=10.0, **params):
-    """Fly the powered law to the target's altitude; return the end and every command."""
+def _fly_powered(north, east, height, v_ned=(0.0, 0.0, 0.0), weight=1660.6, hz=10.0,
+                 wprop=372.0, **params):  # fmt: skip
+    """Fly the powered law to the target's altitude with ``wprop`` (N) of propellant;
+    return the end and every command."""
     f, gp = _settings(), _gpar(POWERED_PARAMS, **params)
     y = _state(north, east, height, v_ned)
     gm, cmd, cs = np.zeros(G.NG), np.zeros(G.NCMD), np.zeros(G.NCMD, np.int64)
     o = np.zeros(L.NOUT)
     o[L.O_WEIGHT] = weight
-    wprop, dt, t, t_next = 372.0, 0.01, 0.0, 0.0
+    carried, dt, t, t_next = wprop, 0.01, 0.0, 0.0
     eta, att, commands = gp[G.PW_ETAMIN], (0.0, 0.0, 0.0), []
     pg, yg = math.radians(gp[G.PW_PI1T]), math.radians(gp[G.PW_YI1T])
     tb = (math.cos(pg) * math.cos(yg), math.cos(pg) * math.sin(yg), -math.sin(pg))
@@ -80,26 +82,27 @@ def _fly_powered(north, east, height, v_ned=(0.0, 0.0, 0.0), weight=1660.6, hz=1
             break
         thrust = max(eta * TVC - LOSS, 0.0) if wprop > 0.0 else 0.0
         if t >= t_next - 1e-9:
-            o[L.O_ETA], o[L.O_THRUST] = eta, thrust
+            o[L.O_ETA], o[L.O_THRUST], o[L.O_WPROP] = eta, thrust, max(wprop, 0.0)
             G.guide(G.LAW_POWERED, t, y.copy(), o, f, gp, gm, cmd, cs)
             eta, att = cmd[G.C_ETA], (cmd[G.C_YAW], cmd[G.C_PITCH], cmd[G.C_ROLL])
             commands.append((eta, *F.body_to_ned(*_trig(att), *tb)))
             t_next += 1.0 / hz
-            thrust = max(eta * TVC - LOSS, 0.0)
+            thrust = max(eta * TVC - LOSS, 0.0) if wprop > 0.0 else 0.0
         un, ue, ud = F.body_to_ned(*_trig(att), *tb)
         m = o[L.O_WEIGHT] / GO
         r = y[:3]
         acc = -MU * r / np.linalg.norm(r) ** 3 + thrust / m * (un * b[0] + ue * b[1] + ud * b[2])
         y[3:] += acc * dt
         y[:3] += y[3:] * dt
-        dw = eta * TVC / ISP * dt
+        dw = eta * TVC / ISP * dt if wprop > 0.0 else 0.0
         wprop -= dw
         o[L.O_WEIGHT] -= dw
         t += dt
     b, _ = _ned(y[:3])
     d = _ecef(LAT, LON, ALT) - y[:3]
     return {"miss": math.hypot(d @ b[0], d @ b[1]), "speed": float(np.linalg.norm(y[3:])),
-            "propellant": 372.0 - wprop, "commands": np.array(commands), "t": t}  # fmt: skip
+            "propellant": carried - wprop, "commands": np.array(commands), "t": t,
+            "velocity": np.array([y[3:] @ b[0], y[3:] @ b[1], y[3:] @ b[2]])}  # fmt: skip
 
 
 def _trig(att):
@@ -159,6 +162,15 @@ def test_jettison_like_state_lands_on_target_within_limits():
     assert c[:, 0].min() >= eta_min - 1e-12 and c[:, 0].max() <= 1.0 + 1e-12
     tilt = np.degrees(np.arccos(np.clip(-c[:, 3], -1.0, 1.0)))  # thrust from straight up
     assert tilt.max() <= tilt_max + 1e-6
+
+
+def test_final_segment_with_a_large_offset_lands_on_the_propellant_left():
+    """At the final height with a 150 m offset and 120 N of propellant: crawling at the
+    offset holds the descent up until the propellant is gone; the law crosses it fast
+    enough, or gives it up, to touch down softly before the propellant runs out."""
+    out = _fly_powered(150.0, 0.0, 24.0, wprop=120.0)
+    assert out["propellant"] < 120.0
+    assert out["speed"] <= 1.0
 
 
 def test_tighter_tilt_limit_is_respected():
