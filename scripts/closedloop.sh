@@ -1,10 +1,10 @@
 #!/usr/bin/env bash
 # The closed-loop table of docs/results.md: all 2,001 bundled handoff states, one dispersed
-# descent each (seed 4242, used in no tuning), open loop and under the replan guidance, with
-# the bundled navigation errors and with a finer navigation, with the controls' fire-wire
-# time and with --firewire 0. Then: python scripts/results.py --write docs/results.md
+# descent each (seed 4242, used in no tuning), open loop and under the replan guidance (the
+# controls' fire-wire time, and --firewire 0 with the bundled and with a finer navigation).
 #
 #   bash scripts/closedloop.sh            (WORKERS=2 by default; RUNS=runs)
+# then: python3 scripts/results.py --write docs/results.md
 set -euo pipefail
 cd "$(dirname "$0")/.."
 runs="${RUNS:-runs}/cl"
@@ -22,6 +22,5 @@ run() { python3 -m mplcli closed-loop "$states" --cases-per-state 1 --seed 4242 
 run -o "$runs/all" --guidance open
 run -o "$runs/all" --guidance replan
 run -o "$runs/fw0" --guidance replan --firewire 0 --compare "$runs/all"
-run -o "$runs/finenav" --guidance replan --dispersions "$fine"
 run -o "$runs/finenav-fw0" --guidance replan --firewire 0 --dispersions "$fine"
 echo "closedloop.sh: runs in $runs; now: python3 scripts/results.py --write docs/results.md"
