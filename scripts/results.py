@@ -212,12 +212,14 @@ def closedloop_table(runs: Path) -> str | None:
         return None
     lines = [machine(), "",
              "| run | guidance | fire-wire | cases | navigation | ≤ 100 m | ≤ 10 m | ≤ 1 m/s "
-             "| ≤ 10 m and ≤ 1 m/s | median miss | 99 % | worst | propellant mean, max (N) |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]  # fmt: skip
+             "| ≤ 100 m and ≤ 1 m/s | ≤ 10 m and ≤ 1 m/s | median miss | 99 % | worst "
+             "| propellant mean, max (N) | ran dry (≤ 0.5 N left) |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]  # fmt: skip
     for path in reports:
         r = json.loads(path.read_text(encoding="utf-8"))
         manifest = json.loads((path.parent / "manifest.json").read_text(encoding="utf-8"))
         nav = manifest.get("dispersions", "bundled")
+        table = pd.read_parquet(path.parent / "results.parquet")
         for name, g in r["guidance"].items():
             if "[" in name:
                 continue  # a --compare guidance: its own directory has its row
@@ -229,12 +231,17 @@ def closedloop_table(runs: Path) -> str | None:
                     else f"{params['firewire_s']:g} s")  # fmt: skip
             if name == "open":
                 fire = "controls' t1"
+            rows = table[table["guidance"] == name]
+            soft = (rows["miss_m"] <= 100.0) & (rows["touchdown_speed_mps"] <= 1.0)
+            both = f"{100.0 * soft.mean():.1f} %"
+            dry = int((rows["propellant_left_n"] <= 0.5).sum())
             lines.append(
                 f"| {path.parent.name} | {name} | {fire} | {g['cases']} | {nav} "
                 f"| {g['percent_within_100m']:.1f} % | {g['percent_within_10m']:.1f} % "
-                f"| {g['percent_at_most_1mps']:.1f} % | {g['percent_within_10m_and_1mps']:.1f} % "
+                f"| {g['percent_at_most_1mps']:.1f} % | {both} "
+                f"| {g['percent_within_10m_and_1mps']:.1f} % "
                 f"| {m['median']:.1f} m | {m['p99']:.0f} m | {m['max']:.0f} m "
-                f"| {prop['mean']:.0f}, {prop['max']:.0f} |"
+                f"| {prop['mean']:.0f}, {prop['max']:.0f} | {dry} |"
             )
     return "\n".join(lines) + "\n"
 
