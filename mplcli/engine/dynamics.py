@@ -660,49 +660,45 @@ def derivs(
         thrust = tvac - f[F_TV + R_AE1T] * p
         if thrust < 0.0:
             thrust = 0.0
-        if thrust > 0.0 and f[S_IGUID1] == STEER_EULER:
-            # relative Euler angles: the body attitude in the local NED frame
+        if thrust > 0.0:
+            # engine 1's gimbal direction in body axes (constant gimbal tables: resolved once)
             if ti[T_VARY + R_PI1T] == 0 and ti[T_VARY + R_YI1T] == 0:
                 tx_b = f[F_TDIR]
                 ty_b = f[F_TDIR + 1]
                 tz_b = f[F_TDIR + 2]
             else:
                 tx_b, ty_b, tz_b = thrust_direction(f[F_TV + R_PI1T], f[F_TV + R_YI1T])
-            cy_, sy_ = channel_trig(f, CH_YAW, t)
-            cp_, sp_ = channel_trig(f, CH_PITCH, t)
-            cr_, sr_ = channel_trig(f, CH_ROLL, t)
-            tn, te, td = body_to_ned(cy_, sy_, cp_, sp_, cr_, sr_, tx_b, ty_b, tz_b)
-            fx += thrust * (tn * nx + te * ex + td * dx)
-            fy += thrust * (tn * ny + te * ey + td * dyy)
-            fz += thrust * (tn * nz + te * ez + td * dz)
-        elif thrust > 0.0:
-            yw0, yw1, yw2 = cs * y00 + ss * z00, cs * y01 + ss * z01, cs * y02 + ss * z02
-            if f[F_CHC + 4 * CH_ALPHA] != 0.0:
-                ca = f[F_CHC + 4 * CH_ALPHA + 2]
-                sa = f[F_CHC + 4 * CH_ALPHA + 3]
+            if f[S_IGUID1] == STEER_EULER:
+                # relative Euler angles: the body attitude in the local NED frame
+                cy_, sy_ = channel_trig(f, CH_YAW, t)
+                cp_, sp_ = channel_trig(f, CH_PITCH, t)
+                cr_, sr_ = channel_trig(f, CH_ROLL, t)
+                tn, te, td = body_to_ned(cy_, sy_, cp_, sp_, cr_, sr_, tx_b, ty_b, tz_b)
+                fx += thrust * (tn * nx + te * ex + td * dx)
+                fy += thrust * (tn * ny + te * ey + td * dyy)
+                fz += thrust * (tn * nz + te * ez + td * dz)
             else:
-                ca = math.cos(alpha * DEG)
-                sa = math.sin(alpha * DEG)
-            if beta == 0.0:
-                cb, sb = 1.0, 0.0
-            elif f[F_CHC + 4 * CH_BETA] != 0.0:
-                cb = f[F_CHC + 4 * CH_BETA + 2]
-                sb = f[F_CHC + 4 * CH_BETA + 3]
-            else:
-                cb, sb = math.cos(beta * DEG), math.sin(beta * DEG)
-            if ti[T_VARY + R_PI1T] == 0 and ti[T_VARY + R_YI1T] == 0:
-                tx_b = f[F_TDIR]
-                ty_b = f[F_TDIR + 1]
-                tz_b = f[F_TDIR + 2]
-            else:
-                tx_b, ty_b, tz_b = thrust_direction(f[F_TV + R_PI1T], f[F_TV + R_YI1T])
-            # the thrust direction's components along the banked wind axes
-            cx = tx_b * ca * cb + ty_b * sb + tz_b * sa * cb
-            cy = -tx_b * ca * sb + ty_b * cb - tz_b * sa * sb
-            cz = -tx_b * sa + tz_b * ca
-            fx += thrust * (cx * xw0 + cy * yw0 + cz * zw0)
-            fy += thrust * (cx * xw1 + cy * yw1 + cz * zw1)
-            fz += thrust * (cx * xw2 + cy * yw2 + cz * zw2)
+                yw0, yw1, yw2 = cs * y00 + ss * z00, cs * y01 + ss * z01, cs * y02 + ss * z02
+                if f[F_CHC + 4 * CH_ALPHA] != 0.0:
+                    ca = f[F_CHC + 4 * CH_ALPHA + 2]
+                    sa = f[F_CHC + 4 * CH_ALPHA + 3]
+                else:
+                    ca = math.cos(alpha * DEG)
+                    sa = math.sin(alpha * DEG)
+                if beta == 0.0:
+                    cb, sb = 1.0, 0.0
+                elif f[F_CHC + 4 * CH_BETA] != 0.0:
+                    cb = f[F_CHC + 4 * CH_BETA + 2]
+                    sb = f[F_CHC + 4 * CH_BETA + 3]
+                else:
+                    cb, sb = math.cos(beta * DEG), math.sin(beta * DEG)
+                # the thrust direction's components along the banked wind axes
+                cx = tx_b * ca * cb + ty_b * sb + tz_b * sa * cb
+                cy = -tx_b * ca * sb + ty_b * cb - tz_b * sa * sb
+                cz = -tx_b * sa + tz_b * ca
+                fx += thrust * (cx * xw0 + cy * yw0 + cz * zw0)
+                fy += thrust * (cx * xw1 + cy * yw1 + cz * zw1)
+                fz += thrust * (cx * xw2 + cy * yw2 + cz * zw2)
         isp = f[S_ISPV]
         if isp > 0.0:
             wdot = tvac / isp
