@@ -26,7 +26,7 @@ from mplcli.mission.controls import DIMS, INTEGRATOR_CODES, ControlSpace, contro
 from mplcli.mission.cost import CostConfig
 from mplcli.pso import PSOOptions
 
-SECTIONS = ("pso", "target", "cost", "bounds", "flight")
+SECTIONS = ("pso", "target", "cost", "bounds", "flight", "polish")
 
 
 @dataclass(frozen=True)
@@ -111,6 +111,44 @@ class SwarmSettings:
 
 
 @dataclass(frozen=True)
+class PolishSettings:
+    """Local targeting of a swarm's best particle (see ``[polish]`` and
+    :mod:`mplcli.campaign.polish`). Off by default (the seed's PSO alone)."""
+
+    enabled: bool = False
+    #: attempts per state, each from the swarm's best at the time
+    attempts: int = 6
+    #: flights per attempt at most (a Jacobian costs one flight per control, plus one)
+    flights: int = 400
+    #: a new attempt once the swarm's best cost is below this fraction of the last start's
+    improvement: float = 0.5
+    #: an attempt whose start misses by more than this gives up after its first flight
+    start_miss_m: float = 2000.0
+    #: forward-difference step, as a fraction of each control's range
+    step_fraction: float = 1e-4
+    #: the touchdown's aimed vertical (down) speed, m/s; its horizontal speed aims at 0
+    descent_mps: float = 0.5
+    #: residual per degree of parafoil bank beyond the cost's limit (the miss: 1 per metre)
+    bank_weight: float = 100.0
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.enabled, bool):
+            raise MplcliError(f"[polish] enabled must be true or false, got {self.enabled!r}")
+        for name in ("attempts", "flights"):
+            value = getattr(self, name)
+            if not _is_int(value) or value < 1:
+                raise MplcliError(f"[polish] {name} must be an integer >= 1, got {value!r}")
+        if not 0.0 < self.improvement <= 1.0:
+            raise MplcliError(f"[polish] improvement must be in (0, 1], got {self.improvement}")
+        for name in ("start_miss_m", "step_fraction", "bank_weight"):
+            value = getattr(self, name)
+            if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
+                raise MplcliError(f"[polish] {name} must be a number > 0, got {value!r}")
+        if not 0.0 <= self.descent_mps:
+            raise MplcliError(f"[polish] descent_mps must be >= 0, got {self.descent_mps}")
+
+
+@dataclass(frozen=True)
 class CampaignConfig:
     """Everything that decides a campaign's numbers (hashed into its manifest)."""
 
@@ -121,6 +159,7 @@ class CampaignConfig:
     cost: CostConfig = field(default_factory=CostConfig)
     bounds: Mapping[str, tuple[float, float]] = field(default_factory=dict)
     flight: FlightSettings = field(default_factory=FlightSettings)
+    polish: PolishSettings = field(default_factory=PolishSettings)
 
     @property
     def space(self) -> ControlSpace:
@@ -135,6 +174,8 @@ class CampaignConfig:
         """A JSON-able dict that :func:`config_from_dict` reads back."""
         cost = asdict(self.cost)
         weights = cost.pop("weights")
+        if cost["constraint_excess_weight"] == 0.0:  # the flat barrier: same digest as before
+            del cost["constraint_excess_weight"]
         pso = asdict(self.swarm)
         if pso["restart_velocity_fraction"] is None:  # absent before it existed: same digest
             del pso["restart_velocity_fraction"]
@@ -146,6 +187,8 @@ class CampaignConfig:
         }
         if self.flight != FlightSettings():  # the default flies as before: same digest
             out["flight"] = asdict(self.flight)
+        if self.polish != PolishSettings():
+            out["polish"] = asdict(self.polish)
         return out
 
     def digest(self) -> str:
@@ -226,7 +269,9 @@ def config_from_dict(data: Mapping[str, Any], label: str = "configuration") -> C
             raise MplcliError(f"{label}: [bounds] {name} must be [lower, upper]")
         bounds[name] = (float(pair[0]), float(pair[1]))
     flight = _build("flight", FlightSettings, data.get("flight", {}), label)
-    config = CampaignConfig(swarm, {k: float(v) for k, v in target.items()}, cost, bounds, flight)
+    polish = _build("polish", PolishSettings, data.get("polish", {}), label)
+    config = CampaignConfig(swarm, {k: float(v) for k, v in target.items()}, cost, bounds, flight,
+                            polish)  # fmt: skip
     try:
         config.pso_options()  # validates the bounds and every PSO setting before a run
     except MplcliError as exc:

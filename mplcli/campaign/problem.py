@@ -18,6 +18,7 @@ depend on which worker ran it or in what order.
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, replace
@@ -27,6 +28,7 @@ import pandas as pd
 from numpy.typing import NDArray
 
 from mplcli.campaign.config import CampaignConfig
+from mplcli.campaign.polish import polish
 from mplcli.deck import parse_text
 from mplcli.engine import FlightProgram, compile_deck, fly, run_kernel
 from mplcli.engine import layout as L
@@ -44,6 +46,7 @@ COST_COLUMNS: tuple[str, ...] = (
     "bnkang",
 )  # fmt: skip
 _COL = {name: L.OUTPUT_NAMES.index(name) for name in COST_COLUMNS}
+_UR, _VR, _WR = (L.OUTPUT_NAMES.index(name) for name in ("ur", "vr", "wr"))
 #: Initial-state columns carried into the results table (as ``initial_*``) when present.
 STATE_COLUMNS: tuple[str, ...] = columns.HANDOFF
 
@@ -89,8 +92,11 @@ class SwarmCost:
         self.best: CostBreakdown | None = None
         self.history: list[tuple[float, float, float, int]] = []
         self.evaluations = 0
-        #: (gdlat, long) where each trajectory of the last :meth:`breakdowns` call ended
+        #: (gdlat, long) where each trajectory of the last :meth:`breakdowns` call ended,
+        #: its final outputs and per-step extrema
         self.last_ends: Array = np.empty((0, 2))
+        self.last_final: Array = np.empty((0, L.NOUT))
+        self.last_extrema: dict[str, Array] = {}
 
     def breakdowns(self, x: Array) -> list[CostBreakdown]:
         """Fly the rows of ``x`` (shape ``(n, 25)``) and evaluate each trajectory."""
@@ -99,7 +105,9 @@ class SwarmCost:
         out = []
         ends = batch.records[batch.offsets[1:] - 1]
         self.last_ends = np.column_stack((ends[:, _COL["gdlat"]], ends[:, _COL["long"]]))
+        self.last_final = batch.final
         extrema = batch.extrema
+        self.last_extrema = extrema
         for i in range(x.shape[0]):
             rows = batch.records[batch.offsets[i] : batch.offsets[i + 1]]
             traj = {name: rows[:, k] for name, k in _COL.items()}
@@ -107,16 +115,41 @@ class SwarmCost:
             out.append(evaluate(traj, self.config.target, self.config.cost, status[i], measured))
         return out
 
-    def __call__(self, x: Array) -> Array:
+    def costs(self, x: Array) -> Array:
+        """The costs of the rows of ``x``, counted in :attr:`evaluations` and :attr:`best`
+        (not in :attr:`history`: that is one entry per epoch)."""
         found = self.breakdowns(np.asarray(x, dtype=float))
         self.evaluations += len(found)
         costs = np.array([b.cost for b in found])
         i = int(np.argmin(costs))
         if self.best is None or costs[i] < self.best.cost:
             self.best = found[i]
+        return costs
+
+    def __call__(self, x: Array) -> Array:
+        costs = self.costs(x)
         b = self.best
+        assert b is not None
         self.history.append((b.cost, b.miss_distance_m, b.touchdown_speed_mps, self.evaluations))
         return costs
+
+    def touchdown(self, x: Array) -> tuple[Array, Array]:
+        """:mod:`mplcli.campaign.polish`'s flyer: for the rows of ``x``, the touchdown's
+        residuals (north, east, altitude offsets from the target, m; north, east speeds
+        and the down speed less ``[polish] descent_mps``, m/s; the parafoil bank beyond
+        the limit times ``bank_weight``) and the costs."""
+        costs = self.costs(x)
+        f, target = self.last_final, self.config.target
+        north, east = local_offsets_m(f[:, L.O_GDLAT], f[:, L.O_LONG], target)
+        settings = self.config.polish
+        bank = self.last_extrema["max_bank_lifting_deg"]
+        over = np.nan_to_num(bank - self.config.cost.parafoil_bank_limit_deg, nan=0.0)
+        residuals = np.column_stack((
+            north, east, f[:, L.O_GDALT] - float(target["altref"]),
+            f[:, _UR], f[:, _VR], f[:, _WR] - settings.descent_mps,
+            settings.bank_weight * np.maximum(over, 0.0),
+        ))  # fmt: skip
+        return residuals, costs
 
 
 def state_program(state: Mapping[str, float], config: CampaignConfig) -> FlightProgram:
@@ -155,7 +188,7 @@ def _breakdown_columns(b: CostBreakdown) -> dict[str, object]:
 
 @dataclass(frozen=True)
 class SwarmRun:
-    """The outcome of a state's PSO, over all its restarts."""
+    """The outcome of a state's PSO, over all its restarts and polish attempts."""
 
     best_position: Array
     best_value: float
@@ -163,6 +196,39 @@ class SwarmRun:
     evaluations: int
     stop_reason: str
     restarts: int
+    polish_attempts: int = 0
+    polish_flights: int = 0
+    polished: bool = False  # the best position came from a polish attempt
+
+
+class _Polisher:
+    """The ``[polish]`` attempts of one state: when to try, and the best they found."""
+
+    def __init__(self, cost: SwarmCost, config: CampaignConfig) -> None:
+        self.cost, self.settings = cost, config.polish
+        self.barrier = config.cost.constraint_cost
+        self.goal = 0.0 if config.swarm.goal is None else float(config.swarm.goal)
+        self.bounds = config.space.arrays()
+        self.attempts, self.flights, self.solved = 0, 0, False
+        self.start_value = math.inf
+        self.best: Array | None = None
+        self.best_value = math.inf
+
+    def __call__(self, progress: EpochProgress) -> bool:
+        """Try from the swarm's best when it is feasible and has improved enough since the
+        last start; True when an attempt met the goal."""
+        value, s = progress.best_value, self.settings
+        if (self.attempts >= s.attempts or value >= self.barrier or value <= self.goal
+                or value > s.improvement * self.start_value):  # fmt: skip
+            return False
+        self.attempts += 1
+        self.start_value = value
+        out = polish(self.cost.touchdown, progress.best_position, *self.bounds, s, self.goal)
+        self.flights += out.flights
+        if out.value < self.best_value:
+            self.best, self.best_value = out.position, out.value
+        self.solved = out.solved
+        return out.solved
 
 
 def run_swarm(
@@ -187,9 +253,14 @@ def run_swarm(
     """
     swarm = config.swarm
     base = config.pso_options()
+    polisher = (_Polisher(cost, config) if config.polish.enabled and isinstance(cost, SwarmCost)
+                else None)  # fmt: skip
+    if polisher is not None:
+        stop = _then(stop, polisher)
     if not swarm.restart_stall_epochs:  # None or 0: one run
         r = optimize(cost, base, rng=rng, seed_positions=seed_positions, callback=stop)
-        return SwarmRun(r.best_position, r.best_value, r.epochs, r.evaluations, r.stop_reason, 0)
+        return _finish(r.best_position, r.best_value, r.epochs, r.evaluations, r.stop_reason, 0,
+                       polisher)  # fmt: skip
     window, keep = swarm.restart_stall_epochs, 1.0 - swarm.restart_improvement
     left, used, evaluations, restarts = swarm.epochs, 0, 0, 0
     best: Array | None = None
@@ -226,7 +297,28 @@ def run_swarm(
             break
         restarts += reason == "callback" and left > 0
     assert best is not None
-    return SwarmRun(best, best_value, used, evaluations, reason, restarts)
+    return _finish(best, best_value, used, evaluations, reason, restarts, polisher)
+
+
+def _then(stop: Callable[[EpochProgress], bool] | None, polisher: _Polisher
+          ) -> Callable[[EpochProgress], bool]:  # fmt: skip
+    """The epoch callback ``stop``, then (unless it stopped the run) a polish attempt."""
+    return lambda progress: (stop is not None and stop(progress)) or polisher(progress)
+
+
+def _finish(best: Array, value: float, epochs: int, evaluations: int, reason: str, restarts: int,
+            polisher: _Polisher | None) -> SwarmRun:  # fmt: skip
+    """The run's outcome, with the polish attempts' best when it beats the swarms'."""
+    if polisher is None:
+        return SwarmRun(best, value, epochs, evaluations, reason, restarts)
+    polished = polisher.best is not None and polisher.best_value < value
+    if polished:
+        assert polisher.best is not None
+        best, value = polisher.best, polisher.best_value
+    if polisher.solved:
+        reason = "goal"
+    return SwarmRun(best, value, epochs, evaluations + polisher.flights, reason, restarts,
+                    polisher.attempts, polisher.flights, polished)  # fmt: skip
 
 
 def solve_state(task: StateTask) -> StateOutcome:
@@ -237,6 +329,10 @@ def solve_state(task: StateTask) -> StateOutcome:
     cost = SwarmCost(program, config)
     seeds = None if task.seed_positions is None else np.array(task.seed_positions, dtype=float)
     result = run_swarm(cost, config, np.random.default_rng(task.seed_sequence()), seeds)
+    b = cost.best
+    if b is not None and cost.history and cost.history[-1][3] != cost.evaluations:
+        # a polish attempt after the last epoch: its flights close the history
+        cost.history.append((b.cost, b.miss_distance_m, b.touchdown_speed_mps, cost.evaluations))
 
     best = result.best_position
     title = f"state_{task.state_id:03d}.inp"
@@ -277,6 +373,9 @@ def solve_state(task: StateTask) -> StateOutcome:
         "evaluations": result.evaluations,
         "stop_reason": result.stop_reason,
         "restarts": result.restarts,
+        "polish_attempts": result.polish_attempts,
+        "polish_flights": result.polish_flights,
+        "polished": result.polished,
         "seconds": time.perf_counter() - start,
         "status": "done",
     })  # fmt: skip

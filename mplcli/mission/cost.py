@@ -38,7 +38,12 @@ Then, in the seed's order:
 
 1. constraint check (before anything else): a parafoil-phase bank beyond
    ``parafoil_bank_limit_deg``, a thrust-phase bank beyond ``thrust_bank_limit_deg``, or a
-   throttle outside ``[eta_min, eta_max]`` -> cost ``constraint_cost`` (1e99);
+   throttle outside ``[eta_min, eta_max]`` -> cost ``constraint_cost`` (1e99) times
+   ``1 + constraint_excess_weight * excess``, the excess being how far beyond the limit the
+   flight went, as a fraction of it (the throttle's: of its range; a failed flight counts
+   :data:`FAILED_EXCESS`). With the weight 0 (the seed's) every broken limit costs the same
+   flat barrier; with 1 (the campaign's) a swarm whose particles all break a limit still
+   ranks them, and walks back inside;
 2. goal shortcuts (only for a landing with propellant left and above the surface, as the
    seed required ``wprop >= 0``): ``dist <= goal_m`` and ``speed <= goal_mps`` -> 0;
    ``dist <= near_m`` and ``speed <= near_mps`` -> cost / ``near_divisor``; otherwise a
@@ -107,6 +112,9 @@ SEED_WEIGHTS: dict[str, float] = {
 CRASH_STATUSES = frozenset({"impact", "altmin"})
 #: Engine stops that leave no usable flight.
 FAILED_STATUSES = frozenset({"nan", "steps"})
+#: The excess a failed flight counts (and the most any broken limit counts): worse than
+#: any limit broken by a finite amount.
+FAILED_EXCESS = 1e6
 
 
 @dataclass(frozen=True)
@@ -123,6 +131,7 @@ class CostConfig:
     eta_min: float = 0.0
     eta_max: float = 1.0
     constraint_cost: float = 1e99
+    constraint_excess_weight: float = 0.0
     altitude_tol_m: float = 0.1
     above_surface_factor: float = 1e6
     engine_agl_m: float = 1000.0
@@ -221,30 +230,41 @@ EXTREMA: tuple[str, ...] = (
 )  # fmt: skip
 
 
+def _excess(value: float, limit: float) -> float:
+    """How far ``value`` is beyond ``limit``, as a fraction of the limit (0 within it)."""
+    return max(0.0, (value - limit) / max(abs(limit), 1e-12))
+
+
 def _constraint(traj: Mapping[str, Array], cfg: CostConfig,
-                extrema: Mapping[str, float] | None) -> str:  # fmt: skip
+                extrema: Mapping[str, float] | None) -> tuple[str, float]:  # fmt: skip
+    """The first limit broken (``""``: none) and how far beyond it the flight went, as a
+    fraction of the limit (the throttle's: of its range)."""
+    span = max(cfg.eta_max - cfg.eta_min, 1e-12)
     if extrema is not None:  # a NaN (the phase never occurred) is within every limit
         x = {k: float(extrema[k]) for k in EXTREMA}
-        if x["max_bank_lifting_deg"] > cfg.parafoil_bank_limit_deg:
-            return f"parafoil bank beyond +-{cfg.parafoil_bank_limit_deg:g} deg"
-        if x["max_bank_thrusting_deg"] > cfg.thrust_bank_limit_deg:
-            return f"thrust-phase bank beyond +-{cfg.thrust_bank_limit_deg:g} deg"
-        if x["max_eta_thrusting"] > cfg.eta_max or x["min_eta_thrusting"] < cfg.eta_min:
-            return f"throttle outside [{cfg.eta_min:g}, {cfg.eta_max:g}]"
-        return ""
-    event = np.asarray(traj["event"], dtype=float)
-    bank = np.asarray(traj["bnkang"], dtype=float)
-    eta = np.asarray(traj["eta"], dtype=float)
-    thrust = np.asarray(traj["thrust"], dtype=float)
-    foil = (event >= cfg.firewire_event) & (event < cfg.jettison_event)
-    if foil.any() and np.max(np.abs(bank[foil])) > cfg.parafoil_bank_limit_deg:
-        return f"parafoil bank beyond +-{cfg.parafoil_bank_limit_deg:g} deg"
-    powered = thrust > 0
-    if powered.any() and np.max(np.abs(bank[powered])) > cfg.thrust_bank_limit_deg:
-        return f"thrust-phase bank beyond +-{cfg.thrust_bank_limit_deg:g} deg"
-    if powered.any() and (np.max(eta[powered]) > cfg.eta_max or np.min(eta[powered]) < cfg.eta_min):
-        return f"throttle outside [{cfg.eta_min:g}, {cfg.eta_max:g}]"
-    return ""
+        foil_bank, thrust_bank = x["max_bank_lifting_deg"], x["max_bank_thrusting_deg"]
+        eta_hi, eta_lo = x["max_eta_thrusting"], x["min_eta_thrusting"]
+    else:
+        event = np.asarray(traj["event"], dtype=float)
+        bank = np.abs(np.asarray(traj["bnkang"], dtype=float))
+        eta = np.asarray(traj["eta"], dtype=float)
+        powered = np.asarray(traj["thrust"], dtype=float) > 0
+        foil = (event >= cfg.firewire_event) & (event < cfg.jettison_event)
+        nan = float("nan")
+        foil_bank = float(np.max(bank[foil])) if foil.any() else nan
+        thrust_bank = float(np.max(bank[powered])) if powered.any() else nan
+        eta_hi = float(np.max(eta[powered])) if powered.any() else nan
+        eta_lo = float(np.min(eta[powered])) if powered.any() else nan
+    if foil_bank > cfg.parafoil_bank_limit_deg:
+        return (f"parafoil bank beyond +-{cfg.parafoil_bank_limit_deg:g} deg",
+                _excess(foil_bank, cfg.parafoil_bank_limit_deg))  # fmt: skip
+    if thrust_bank > cfg.thrust_bank_limit_deg:
+        return (f"thrust-phase bank beyond +-{cfg.thrust_bank_limit_deg:g} deg",
+                _excess(thrust_bank, cfg.thrust_bank_limit_deg))  # fmt: skip
+    if eta_hi > cfg.eta_max or eta_lo < cfg.eta_min:
+        excess = max(eta_hi - cfg.eta_max, cfg.eta_min - eta_lo, 0.0) / span
+        return f"throttle outside [{cfg.eta_min:g}, {cfg.eta_max:g}]", excess
+    return "", 0.0
 
 
 def evaluate(
@@ -267,7 +287,7 @@ def evaluate(
     status
         How the engine's run ended: ``"impact"`` or ``"altmin"`` (the ground was reached
         before the touchdown event could fire: a crash) count as below the surface;
-        ``"nan"`` or ``"steps"`` (no usable flight) cost ``constraint_cost``.
+        ``"nan"`` or ``"steps"`` (no usable flight) cost the constraint barrier.
     extrema
         The engine's per-step extrema of the flight (at least the names of
         :data:`EXTREMA`; :attr:`mplcli.engine.BatchResult.extrema` of its row, or
@@ -290,13 +310,13 @@ def evaluate(
     terms: dict[str, float] = dict.fromkeys(TERMS, 0.0)
 
     extrema = extrema or None  # an empty mapping (a trajectory built from records): records
-    constraint = _constraint(traj, cfg, extrema)
+    constraint, excess = _constraint(traj, cfg, extrema)
     if status in FAILED_STATUSES:
-        constraint = f"flight failed ({status})"
+        constraint, excess = f"flight failed ({status})", FAILED_EXCESS
     if constraint:
-        return CostBreakdown(
-            cfg.constraint_cost, terms, w, miss, speed, constraint, "", False, False, False
-        )
+        grade = 1.0 + cfg.constraint_excess_weight * min(excess, FAILED_EXCESS)
+        cost = cfg.constraint_cost * grade
+        return CostBreakdown(cost, terms, w, miss, speed, constraint, "", False, False, False)
 
     end_alt = altref - gdalt[-1]
     if -end_alt > cfg.altitude_tol_m:

@@ -78,9 +78,10 @@ def test_outputs_and_decks_reproduce_the_miss(reference: Path) -> None:
     res, traj, conv = _frames(reference).values()
     assert list(res["state_id"]) == [0, 1] and list(res["source_index"]) == [17, 401]
     assert set(traj["state_id"]) == {0, 1} and set(conv["state_id"]) == {0, 1}
-    # epoch 0 plus 3 epochs of 6 particles
-    assert list(conv.groupby("state_id")["evaluations"].max()) == [24, 24]
-    assert (res["evaluations"] == 24).all()
+    # epoch 0 plus 3 epochs of 6 particles, and the polish attempts' flights
+    assert (res["polish_attempts"] >= 1).all() and (res["polish_flights"] >= 1).all()
+    assert (res["evaluations"] == 24 + res["polish_flights"]).all()
+    assert list(conv.groupby("state_id")["evaluations"].max()) == list(res["evaluations"])
     assert np.all(np.diff(conv[conv.state_id == 0]["best_cost"]) <= 0)  # a global best
     manifest = json.loads((reference / "manifest.json").read_text())
     assert manifest["status"] == "complete" and manifest["seed"] == 11

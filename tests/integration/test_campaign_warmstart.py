@@ -158,8 +158,11 @@ def test_campaign_as_warm_start_source(states_file: Path, tmp_path: Path) -> Non
     from mplcli.campaign.warmstart import campaign_donors
 
     camp = tmp_path / "camp"
+    pso_only = tmp_path / "pso_only.toml"  # no polish: this budget then lands no state
+    pso_only.write_text("[polish]\nenabled = false\n")
     r = CliRunner().invoke(cli, ["optimize", str(states_file), "-o", str(camp), "--particles",
-                                 "6", "--epochs", "2", "--workers", "1", "--quiet"])  # fmt: skip
+                                 "6", "--epochs", "2", "--workers", "1", "--quiet",
+                                 "--config", str(pso_only)])  # fmt: skip
     assert r.exit_code == 0, r.output
     config = load_config(overrides=TINY)
     donors = campaign_donors([camp], config.target, miss_m=1e9, speed_mps=1e9)

@@ -194,10 +194,11 @@ def test_an_interrupted_continuation_says_what_was_saved(tmp_path: Path) -> None
 
 @pytest.fixture(scope="module")
 def campaign(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """Three states at a budget that lands none of them: reach searches all three."""
+    """Three states at a budget that lands none of them (the PSO alone, no polish): reach
+    searches all three."""
     out = tmp_path_factory.mktemp("campaign") / "run"
-    run_campaign(RunSpec(out, load_config(overrides=TINY), seed=5), _states(3), "three",
-                 progress=False)  # fmt: skip
+    pso_only = load_config(overrides={**TINY, "polish": {"enabled": False}})
+    run_campaign(RunSpec(out, pso_only, seed=5), _states(3), "three", progress=False)
     return out
 
 

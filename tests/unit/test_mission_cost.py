@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -393,3 +394,21 @@ def test_the_report_says_which_limits_bind() -> None:
     assert rows["min_throttle_on"]["worst"] == 0.005 and rows["min_throttle_on"]["at_limit"] == 1
     assert rows["max_q_pa"]["worst"] == 600.0 and "limit" not in rows["max_q_pa"]
     assert "max_thrust_tilt_deg" not in rows  # a run written before the columns existed
+
+
+def test_a_graded_barrier_ranks_broken_limits_by_how_far() -> None:
+    graded = replace(CFG, constraint_excess_weight=1.0)
+    a = evaluate(flight(bank=61.0), TARGET, graded)
+    b = evaluate(flight(bank=-75.0), TARGET, graded)
+    assert a.cost == pytest.approx(1e99 * (1 + 1 / 60), rel=1e-12)
+    assert b.cost == pytest.approx(1e99 * (1 + 15 / 60), rel=1e-12) and b.cost > a.cost
+    eta = evaluate(flight(eta=1.2), TARGET, graded)  # 0.2 beyond a range of 1
+    assert eta.cost == pytest.approx(1e99 * 1.2, rel=1e-12) and "throttle" in eta.constraint
+    failed = evaluate(flight(), TARGET, graded, status="nan")
+    assert failed.cost > b.cost and "nan" in failed.constraint
+    traj = flight(bank=30.0)  # the extrema grade it too
+    between = evaluate(traj, TARGET, graded, extrema=measured(traj, max_bank_lifting_deg=66.0))
+    assert between.cost == pytest.approx(1e99 * 1.1, rel=1e-12)
+    # the flat barrier (weight 0, the seed's) costs the same for every broken limit
+    assert evaluate(flight(bank=75.0), TARGET, CFG).cost == evaluate(flight(bank=61.0), TARGET,
+                                                                      CFG).cost == 1e99  # fmt: skip
