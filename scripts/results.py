@@ -106,7 +106,8 @@ def campaign_table(run: Path) -> str | None:
     out += ["", f"- optimize: {r['evaluations_total']:,} trajectories"
             + (f"; wall time {wall:.1f} s" if wall else "")
             + f"; {res['seconds'].mean():.1f} s per state on average "
-            f"({span(res['seconds'], 's', 1)})."]  # fmt: skip
+            f"({span(res['seconds'], 's', 1)}); best deck from the polish: "
+            f"{_polished(res)}."]  # fmt: skip
     goal = res[(res["miss_distance_m"] <= 10.0) & (res["touchdown_speed_mps"] <= 1.0)]
     if len(goal):
         kg = goal["propellant_used_n"] / GO
@@ -257,6 +258,13 @@ def _integrator(run: Path) -> int:
     return int(manifest.get("config", {}).get("flight", {}).get("integrator", 1))
 
 
+def _polished(results: pd.DataFrame) -> str:
+    """How many states' best decks came from a polish attempt (``[polish]``)."""
+    if "polished" not in results or not (results["polish_attempts"] > 0).any():
+        return "off"
+    return f"{int(results['polished'].sum())} of {len(results)}"
+
+
 def wholeset_table(runs: Path) -> str | None:
     """Campaigns over the bundled Monte Carlo set: every RUNS/c2001/*/ campaign, a row each
     (``mplcli report --json``; a campaign still running or stopped counts the states done)."""
@@ -268,8 +276,8 @@ def wholeset_table(runs: Path) -> str | None:
     lines = [machine(), "",
              "| campaign | states done | integrator (npc(2)) | goal: ≤ 1 m, ≤ 1 m/s | ≤ 10 m "
              "| soft landing: ≤ 10 m at ≤ 1 m/s | trajectories per state (mean, median) "
-             "| state seconds per state (mean) | wall |",
-             "|---|---|---|---|---|---|---|---|---|"]  # fmt: skip
+             "| state seconds per state (mean) | best from the polish | wall |",
+             "|---|---|---|---|---|---|---|---|---|---|"]  # fmt: skip
     for run in dirs:
         s = json.loads(mplcli("report", str(run.resolve()), "--json"))
         r = s["run"]
@@ -285,7 +293,7 @@ def wholeset_table(runs: Path) -> str | None:
             f"| {pct(near['share_pct'], near['count'])} "
             f"| {pct(s['soft_landing']['share_pct'], s['soft_landing']['count'])} "
             f"| {res['evaluations'].mean():,.0f}, {res['evaluations'].median():,.0f} "
-            f"| {res['seconds'].mean():.1f} s "
+            f"| {res['seconds'].mean():.1f} s | {_polished(res)} "
             f"| {'–' if not wall or r['partial'] else f'{wall / 60:.0f} min'} |"
         )
     return "\n".join(lines) + "\n"

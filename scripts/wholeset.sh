@@ -3,7 +3,7 @@
 # 2,001 handoff states, warm-started from the bundled generator, seed 0:
 #   warm60           a random sample of 60 states (numpy default_rng(16)), RK4 (the default)
 #   warm60-adaptive  the same 60 states, --config adaptive (Dormand-Prince, npc(2) = 4)
-#   adaptive         all 2,001 states, --config adaptive
+#   all              all 2,001 states, the default configuration (RK4)
 # Each is resumable: run the script again to go on where it stopped.
 #
 #   bash scripts/wholeset.sh          (WORKERS=2 by default; RUNS=runs; SAMPLE_ONLY=1: the
@@ -29,6 +29,6 @@ opt() { python3 -m mplcli optimize --warm-start bundled --workers "$workers" --s
 opt "$runs/random60.parquet" -o "$runs/warm60"
 opt "$runs/random60.parquet" -o "$runs/warm60-adaptive" --config adaptive
 if [ -z "${SAMPLE_ONLY:-}" ]; then
-    opt "$states" -o "$runs/adaptive" --config adaptive
+    opt "$states" -o "$runs/all"
 fi
 echo "wholeset.sh: campaigns in $runs; now: python3 scripts/results.py --write docs/results.md"
