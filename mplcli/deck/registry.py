@@ -410,6 +410,16 @@ _CLOSED_LOOP = _vars(
             "seed of the navigation noise (a counter-based generator: the same numbers on "
             "any thread)",
         ),
+        (
+            "navr",
+            REAL,
+            2,
+            "-",
+            0.0,
+            "range-proportional down-position error, as a ranging radar's percent-of-range "
+            "accuracy: (1) a bias and (2) a white-noise sigma, each a fraction of the height "
+            "above altref, added to navb(3) and navs(3)'s error",
+        ),
     ],
 )
 

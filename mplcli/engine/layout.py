@@ -85,6 +85,7 @@ SETTING_NAMES: tuple[str, ...] = (
     *(f"navb{i}" for i in range(1, 7)),
     *(f"navs{i}" for i in range(1, 7)),
     "navsd",
+    "navr1", "navr2",
 )  # fmt: skip
 S: dict[str, int] = {name: i for i, name in enumerate(SETTING_NAMES)}
 NS = len(SETTING_NAMES)
@@ -123,6 +124,9 @@ NPAR_G = 20
 #: Navigation bias navb(1..6) and white-noise sigma navs(1..6): north, east, down position
 #: (m), then north, east, down velocity (m/s).
 S_NAVB, S_NAVS = S["navb1"], S["navs1"]
+#: Range-proportional down-position error navr(1..2): bias and white-noise sigma as
+#: fractions of the height above altref (a ranging radar's percent-of-range accuracy).
+S_NAVR = S["navr1"]
 #: iguid(1) codes: steering by aerodynamic angles, or by POST's relative Euler angles.
 STEER_AERO, STEER_EULER = 0, 2
 #: npc(2) codes: the integration method and, for the error-controlled ones, the relative

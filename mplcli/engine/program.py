@@ -58,7 +58,8 @@ _FIRST_ONLY_SCALARS = {
 _PHASE_SCALARS = {"dt", "pinc", "maxtim", "altmin", "altmax", "sref", "parrho", "guidm",
                   "guidhz", "navsd"}  # fmt: skip
 #: Guidance arrays: name -> (first settings slot, size).
-_GUIDANCE_ARRAYS = {"gpar": (L.S_GPAR, L.NPAR_G), "navb": (L.S_NAVB, 6), "navs": (L.S_NAVS, 6)}
+_GUIDANCE_ARRAYS = {"gpar": (L.S_GPAR, L.NPAR_G), "navb": (L.S_NAVB, 6), "navs": (L.S_NAVS, 6),
+                    "navr": (L.S_NAVR, 2)}  # fmt: skip
 _STATE_OPS = {"wgtsg": L.OP_SET_WEIGHT, "wjett": L.OP_SUB_WEIGHT, "wpropi": L.OP_SET_WPROP}
 _MULTIPLIERS = {"vwum", "vwvm", "cdm", "clm", "denkm"}
 _COEFFS = {"alppc": L.CH_ALPHA, "betpc": L.CH_BETA, "bnkpc": L.CH_BANK, "etapc": L.CH_ETA,

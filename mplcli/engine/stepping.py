@@ -69,12 +69,14 @@ from mplcli.engine.layout import (
     OP_SET_WEIGHT,
     OP_SET_WPROP,
     OP_SUB_WEIGHT,
+    S_ALTREF,
     S_CUTOFF,
     S_GO,
     S_GPAR,
     S_GUIDM,
     S_IGUID1,
     S_NAVB,
+    S_NAVR,
     S_NAVS,
     S_NAVSD,
     S_RE,
@@ -338,8 +340,9 @@ def unit_normal(seed: int, k: int, j: int) -> float:
 def navigated(y, f, k, nav):
     """The state the guidance sees at cycle ``k``: ``y[0:6]`` plus the navigation error
     (bias ``navb`` plus ``navs`` times draw ``k`` of the noise, north-east-down at the
-    true position) rotated into the planet-fixed frame, into ``nav``."""
-    sl, cl, so, co, _ = geodetic_trig(y[0], y[1], y[2], f[S_RE], f[S_RP])
+    true position; the down position's also ``navr(1)`` plus ``navr(2)`` times draw 6,
+    times the height above ``altref``) rotated into the planet-fixed frame, into ``nav``."""
+    sl, cl, so, co, alt = geodetic_trig(y[0], y[1], y[2], f[S_RE], f[S_RP])
     nx, ny, nz, ex, ey, ez, dx, dy, dz = ned_from_trig(sl, cl, so, co)
     seed = int(f[S_NAVSD])
     for part in range(2):
@@ -355,6 +358,11 @@ def navigated(y, f, k, nav):
             ee += s_e * unit_normal(seed, k, 3 * part + 1)
         if s_d != 0.0:
             ed += s_d * unit_normal(seed, k, 3 * part + 2)
+        if part == 0 and (f[S_NAVR] != 0.0 or f[S_NAVR + 1] != 0.0):
+            h = max(alt - f[S_ALTREF], 0.0)
+            ed += f[S_NAVR] * h
+            if f[S_NAVR + 1] != 0.0:
+                ed += f[S_NAVR + 1] * h * unit_normal(seed, k, 6)
         b = 3 * part
         nav[b] = y[b] + (en * nx + ee * ex + ed * dx)
         nav[b + 1] = y[b + 1] + (en * ny + ee * ey + ed * dy)

@@ -21,8 +21,10 @@ inputs the deck language already has, with no engine change:
 - **navigation** (what a closed-loop guidance law sees,
   :class:`~mplcli.environment.dispersed.NavigationErrors`): on the first event,
   ``navb(1..6)`` the case's bias, ``navs(1..6)`` its white-noise sigma (north, east, down
-  position in m, then velocity in m/s) and ``navsd`` the seed of the engine's noise, an
-  integer drawn from the case's own ``navigation_noise`` stream (:func:`navigation_seed`).
+  position in m, then velocity in m/s), ``navr(1..2)`` the range-proportional down error
+  (its bias and noise sigma, fractions of the height above ``altref``) and ``navsd`` the
+  seed of the engine's noise, an integer drawn from the case's own ``navigation_noise``
+  stream (:func:`navigation_seed`).
   The open loop never reads them; the guidance laws see the true state plus these errors.
 
 The grid tables carry two extra breakpoints 1 m past the grid's ends, so past them the
@@ -77,6 +79,8 @@ END_MARGIN_M = 1.0
 #: The navigation inputs of the engine (bias, noise sigma: north, east, down, then the
 #: velocity's; the noise seed).
 NAV_BIAS, NAV_SIGMA, NAV_SEED = "navb", "navs", "navsd"
+#: The range-proportional down error: its bias and noise sigma, fractions of the height.
+NAV_RANGE = "navr"
 #: ``navsd`` is drawn in ``1 .. NAV_SEED_MAX`` (an integer a double holds exactly).
 NAV_SEED_MAX = 2**31 - 1
 
@@ -85,7 +89,8 @@ def navigation_seed(case: DescentCase) -> int:
     """The engine's navigation-noise seed of ``case``: the first draw of its own
     ``navigation_noise`` stream; 0 (the seed does not matter) for a case without noise,
     the nominal case among them."""
-    if case.index < 0 or not np.any(case.navigation.noise_sigma):
+    nav = case.navigation
+    if case.index < 0 or not (np.any(nav.noise_sigma) or nav.range_sigma):
         return 0
     rng = case_generator(case.seed, case.index, "navigation_noise")
     return int(rng.integers(1, NAV_SEED_MAX, endpoint=True))
@@ -93,7 +98,7 @@ def navigation_seed(case: DescentCase) -> int:
 
 def _flies_navigation() -> bool:
     """Whether the deck language has the navigation inputs (the engine reads them)."""
-    return all(name in VARIABLES for name in (NAV_BIAS, NAV_SIGMA, NAV_SEED))
+    return all(name in VARIABLES for name in (NAV_BIAS, NAV_SIGMA, NAV_SEED, NAV_RANGE))
 
 
 def default_config_text() -> str:
@@ -349,6 +354,8 @@ class DispersedDeck:
                 inputs[(first, NAV_BIAS, i + 1)] = float(nav.bias[i])
                 inputs[(first, NAV_SIGMA, i + 1)] = float(nav.noise_sigma[i])
             inputs[(first, NAV_SEED, None)] = float(navigation_seed(c))
+            inputs[(first, NAV_RANGE, 1)] = float(nav.range_bias)
+            inputs[(first, NAV_RANGE, 2)] = float(nav.range_sigma)
         multipliers = {
             (ev, name): value * (v.parafoil_cd if name == "cdm" else v.parafoil_cl)
             if scaled else value

@@ -215,16 +215,41 @@ def test_navigation_bias_and_noise_have_the_stated_sigmas():
     model = NavigationDispersion()
     biases = np.array([model.draw(SEED, k).bias for k in range(3000)])
     for j in range(6):
+        if model.bias_sigma[j] == 0.0:  # the down position: all in the range fraction
+            assert not biases[:, j].any()
+            continue
         _within_mean(biases[:, j], 0.0, model.bias_sigma[j])
         _within_std(biases[:, j], model.bias_sigma[j])
     errors = model.draw(SEED, 11)
     samples = errors.errors(5000)
     noise = samples - errors.bias
     for j in range(6):
+        if model.noise_sigma[j] == 0.0:
+            assert not noise[:, j].any()
+            continue
         _within_mean(noise[:, j], 0.0, model.noise_sigma[j])
         _within_std(noise[:, j], model.noise_sigma[j])
         _within_corr(noise[:-1, j], noise[1:, j], 0.0)  # white: no memory between samples
     _within_corr(noise[:, 0], noise[:, 1], 0.0)
+
+
+def test_the_down_error_is_a_fraction_of_the_height():
+    model = NavigationDispersion()
+    fractions = np.array([model.draw(SEED, k).range_bias for k in range(3000)])
+    _within_mean(fractions, 0.0, model.range_bias_fraction)
+    _within_std(fractions, model.range_bias_fraction)
+    errors = model.draw(SEED, 11)
+    assert errors.range_sigma == model.range_noise_fraction == 0.005
+    for height in (1000.0, 10.0):
+        down = errors.errors(5000, heights=np.full(5000, height))[:, 2]
+        _within_mean(down, errors.range_bias * height, model.range_noise_fraction * height)
+        _within_std(down, model.range_noise_fraction * height)
+    # on the ground (or below it) the radar's error vanishes; the other components are as
+    # without heights
+    grounded = errors.errors(50, heights=np.full(50, -3.0))
+    assert not grounded[:, 2].any()
+    np.testing.assert_array_equal(np.delete(grounded, 2, axis=1),
+                                  np.delete(errors.errors(50), 2, axis=1))  # fmt: skip
 
 
 def test_navigation_samples_do_not_depend_on_how_many_are_asked_for():

@@ -106,6 +106,8 @@ def test_each_model_goes_where_the_mpl_deck_flies_it(deck, dispersed):
         **{(1.0, "navb", i + 1): float(case.navigation.bias[i]) for i in range(6)},
         **{(1.0, "navs", i + 1): float(case.navigation.noise_sigma[i]) for i in range(6)},
         (1.0, "navsd", None): float(navigation_seed(case)),
+        (1.0, "navr", 1): case.navigation.range_bias,
+        (1.0, "navr", 2): case.navigation.range_sigma,
     }
     assert edits.multipliers == {
         (25.0, "cdm"): v.parafoil_cd, (250.0, "cdm"): 1.0,
@@ -179,7 +181,7 @@ def test_zero_sigmas_give_the_nominal_deck(deck, dispersed):
         wind=WindDispersion(sigma_base_mps=0.0, sigma_per_km_mps=0.0, sigma_near_surface_mps=0.0,
                             gust_sigma_mps=0.0),
         vehicle=VehicleDispersion(0.0, 0.0, 0.0, 0.0, 0.0),
-        navigation=NavigationDispersion((0.0,) * 3, (0.0,) * 3, (0.0,) * 3, (0.0,) * 3),
+        navigation=NavigationDispersion((0.0,) * 3, (0.0,) * 3, (0.0,) * 3, (0.0,) * 3, 0.0, 0.0),
     )  # fmt: skip
     calm = disperse(deck, quiet)
     nominal = compile_deck(calm.case_deck(calm.dispersions.nominal_case()))
@@ -192,7 +194,7 @@ def test_zero_sigmas_give_the_nominal_deck(deck, dispersed):
 def test_the_command_that_reflies_a_case(dispersed):
     command = case_command("decks/mpl.inp", dispersed, 2)
     assert command.startswith("mplcli run decks/mpl.inp --set ")
-    assert command.count("--set ") == len(dispersed.overrides(2)) == 25
+    assert command.count("--set ") == len(dispersed.overrides(2)) == 27
     assert "'table@1='\"'\"'denkt'\"'\"', 1, " in command  # quoted for the shell
 
 

@@ -331,3 +331,31 @@ def test_the_deck_declares_as_many_law_parameters_as_the_laws_take() -> None:
 
     assert VARIABLES["gpar"].size == guidance.NPAR == L.NPAR_G
     assert VARIABLES["navb"].size == VARIABLES["navs"].size == 6
+
+
+@pytest.mark.parametrize("altref", [0.0, 600.0])
+def test_the_ranged_down_error_is_a_fraction_of_the_height_above_altref(altref: float) -> None:
+    deck = law_deck("guidm = 7, guidhz = 3.0, navr(1) = 0.01, 0.0,", 2.0).replace(
+        "gdalt = 1000.0,", f"gdalt = 1000.0, altref = {altref!r},"
+    )
+    seen = np.array(run_law(deck)["seen"])
+    basis = ned(10.0 * DEG, 20.0 * DEG)
+    down = 0.01 * (1000.0 - altref)  # 10 m, then 4 m: the bias shrinks with the height
+    err = (seen[:, 1:4] - true_position()) @ basis.T
+    assert np.abs(err - [0.0, 0.0, down]).max() < 1e-6
+    assert np.abs(seen[:, 4:7]).max() < 1e-8  # the velocity is not ranged
+
+
+def test_the_ranged_down_noise_has_its_sigma_and_its_own_draws() -> None:
+    deck = law_deck("guidm = 7, guidhz = 40.0, navr(1) = 0.0, 0.02, navsd = 99,", 60.0)
+    seen = np.array(run_law(deck)["seen"])
+    basis = ned(10.0 * DEG, 20.0 * DEG)
+    err = (seen[:, 1:4] - true_position()) @ basis.T
+    n, sigma = len(err), 0.02 * 1000.0
+    assert np.abs(err[:, :2]).max() < 1e-6  # only the down position
+    assert abs(err[:, 2].mean()) < 4.0 * sigma / math.sqrt(n)
+    assert abs(err[:, 2].std() / sigma - 1.0) < 4.0 / math.sqrt(2 * n)
+    # its draws are not the down noise's of navs (draw 2 of each cycle)
+    navs = law_deck("guidm = 7, guidhz = 40.0, navs(1) = 0.0, 0.0, 20.0, navsd = 99,", 60.0)
+    other = (np.array(run_law(navs)["seen"])[:, 1:4] - true_position()) @ basis.T
+    assert abs(np.corrcoef(err[:, 2], other[:, 2])[0, 1]) < 4.0 / math.sqrt(n)

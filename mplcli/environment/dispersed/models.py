@@ -19,7 +19,7 @@ Array = NDArray[np.float64]
 STREAMS: tuple[str, ...] = (
     "density", "wind_north", "wind_east", "gust_north", "gust_east",
     "parachute_cd", "parafoil_cd", "parafoil_cl", "mass", "thrust",
-    "navigation_bias", "navigation_noise",
+    "navigation_bias", "navigation_noise", "navigation_range",
 )  # fmt: skip
 #: First element of every spawn key: keeps these streams apart from other users of the same
 #: seed (the handoff Monte Carlo spawns ``(case, stream)``).
@@ -316,21 +316,36 @@ class NavigationDispersion:
     plus white noise (drawn per sample), on the north/east/down position (m) and velocity
     (m/s) components; one-sigma values per axis.
 
+    The down position is ranged by a radar, whose error is a fraction of the range:
+    ``range_bias_fraction`` (one sigma, drawn once per case) and ``range_noise_fraction``
+    (per sample) of the height above the landing surface, added to the down components of
+    the bias and noise (the engine's ``navr``).
+
     Defaults argue a terrain-relative-navigation-class lander: position bias 13.3 m per
     horizontal axis (the Mars 2020 Lander Vision System met a 40 m position requirement,
-    taken as 3 sigma; IMU dead reckoning from entry alone is off by up to 3.2 km), 10 m
-    down (radar range, better than 2 %); velocity 0.05 m/s bias and 0.1 m/s noise (the MSL
-    terminal descent sensor's decimetre-per-second accuracy); 5 m position noise per fix.
+    taken as 3 sigma; IMU dead reckoning from entry alone is off by up to 3.2 km), 5 m
+    position noise per fix horizontally; down, 1 % of the height as bias and 0.5 % as noise
+    (the MSL terminal descent sensor: better than 2 % of range; 10 m and 5 m at the 1,000 m
+    engine start), nothing constant; velocity 0.05 m/s bias and 0.1 m/s noise (the same
+    sensor's decimetre-per-second accuracy).
     """
 
-    position_bias_m: tuple[float, float, float] = (13.3, 13.3, 10.0)
+    position_bias_m: tuple[float, float, float] = (13.3, 13.3, 0.0)
     velocity_bias_mps: tuple[float, float, float] = (0.05, 0.05, 0.05)
-    position_noise_m: tuple[float, float, float] = (5.0, 5.0, 5.0)
+    position_noise_m: tuple[float, float, float] = (5.0, 5.0, 0.0)
     velocity_noise_mps: tuple[float, float, float] = (0.1, 0.1, 0.1)
+    range_bias_fraction: float = 0.01
+    range_noise_fraction: float = 0.005
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):
-            object.__setattr__(self, f.name, _triple(getattr(self, f.name), f.name))
+            if f.name.startswith("range_"):
+                value = getattr(self, f.name)
+                if not isinstance(value, int | float) or not 0.0 <= value < 1.0:
+                    raise MplcliError(f"{f.name}: expected a fraction in [0, 1), got {value!r}")
+                object.__setattr__(self, f.name, float(value))
+            else:
+                object.__setattr__(self, f.name, _triple(getattr(self, f.name), f.name))
 
     @property
     def bias_sigma(self) -> Array:
@@ -345,29 +360,46 @@ class NavigationDispersion:
     def draw(self, seed: int, case: int) -> NavigationErrors:
         """Case ``case``'s navigation errors (its bias drawn now, its noise on demand)."""
         bias = self.bias_sigma * case_generator(seed, case, "navigation_bias").standard_normal(6)
-        return NavigationErrors(bias, self.noise_sigma, int(seed), int(case))
+        ranged = self.range_bias_fraction * float(
+            case_generator(seed, case, "navigation_range").standard_normal()
+        )
+        return NavigationErrors(bias, self.noise_sigma, int(seed), int(case), ranged,
+                                self.range_noise_fraction)  # fmt: skip
 
 
 @dataclass(frozen=True, eq=False)
 class NavigationErrors:
     """A case's navigation errors: ``bias`` (6,) plus white noise of ``noise_sigma`` (6,),
-    components ``(north, east, down, v_north, v_east, v_down)`` (m, m/s)."""
+    components ``(north, east, down, v_north, v_east, v_down)`` (m, m/s), and on the down
+    position ``range_bias`` plus white noise of ``range_sigma`` (fractions of the height
+    above the landing surface)."""
 
     bias: Array
     noise_sigma: Array
     seed: int
     case: int
+    range_bias: float = 0.0
+    range_sigma: float = 0.0
 
-    def errors(self, count: int) -> Array:
-        """The errors of samples ``0 .. count - 1``, shape ``(count, 6)``.
+    def errors(self, count: int, heights: ArrayLike | None = None) -> Array:
+        """The errors of samples ``0 .. count - 1``, shape ``(count, 6)``; with ``heights``
+        (``(count,)``, m above the landing surface, negatives as 0) the range-proportional
+        down error too.
 
         Sample ``j`` is the same whatever ``count`` (> ``j``) is asked for: the noise comes
-        from the case's own stream, drawn in sample order.
+        from the case's own streams, drawn in sample order.
         """
         if not np.any(self.noise_sigma):
-            return np.tile(self.bias, (int(count), 1))
-        rng = case_generator(self.seed, self.case, "navigation_noise")
-        return self.bias + self.noise_sigma * rng.standard_normal((int(count), 6))
+            out = np.tile(self.bias, (int(count), 1))
+        else:
+            rng = case_generator(self.seed, self.case, "navigation_noise")
+            out = self.bias + self.noise_sigma * rng.standard_normal((int(count), 6))
+        if heights is not None:
+            h = np.maximum(np.asarray(heights, dtype=float).reshape(int(count)), 0.0)
+            draws = case_generator(self.seed, self.case, "navigation_range")
+            draws.standard_normal()  # the case's bias fraction
+            out[:, 2] += h * (self.range_bias + self.range_sigma * draws.standard_normal(h.size))
+        return np.asarray(out)
 
     def seen(self, truth: ArrayLike) -> Array:
         """What the guidance sees of the true states ``truth`` (``(count, 6)``, samples in
