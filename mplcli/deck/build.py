@@ -7,6 +7,7 @@ every problem (it does not stop at the first) as a :class:`~mplcli.errors.Diagno
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from pathlib import Path
 
 from mplcli.deck.lexer import INVALID, NUMBER, STRING, Token
 from mplcli.deck.model import (
@@ -31,7 +32,8 @@ from mplcli.deck.search import check_search
 from mplcli.deck.syntax import Block, RawAssignment
 from mplcli.deck.variables import INT, REAL, Var
 from mplcli.deck.variables import STRING as STRING_TYPE
-from mplcli.errors import Diagnostic, SourceLoc
+from mplcli.environment.terrain.spec import parse_terrain
+from mplcli.errors import Diagnostic, MplcliError, SourceLoc
 
 EVENT_KEYS = {"event", "critr", "value", "endphs", "endprb", "endjob"}
 TABLE_FLAGS = {1: 3, 2: 8}  # flags after the counts, as in POST's sample decks
@@ -129,6 +131,8 @@ class _Builder:
                 self.error(a.loc, f"{var.name!r} takes one value, found {len(values)}")
                 return
             target[var.name] = values[0]
+            if var.name == "terrain":
+                self.check_terrain(a.values[0].loc, str(values[0]))
         else:
             start = 1 if a.index is None else a.index
             last = start + len(values) - 1
@@ -146,6 +150,14 @@ class _Builder:
             target[var.name] = elements
         if locs is not None:
             locs[var.name] = a.loc
+
+    def check_terrain(self, loc: SourceLoc, text: str) -> None:
+        """The terrain input's form, and that the file it names exists (relative to the
+        deck file that sets it); the engine loads it (:mod:`mplcli.environment.terrain.spec`)."""
+        try:
+            parse_terrain(text, Path(loc.file).parent)
+        except MplcliError as exc:
+            self.error(loc, f"terrain = {text!r}: {exc}")
 
     def unknown(self, a: RawAssignment) -> None:
         var = VARIABLES.get(a.name)

@@ -109,6 +109,7 @@ def _apply(event: Event, assignment: str, text: str) -> Event:
         value=draft.value,
         tables=frozen_map(draft.tables),
         multipliers=frozen_map(draft.multipliers),
+        input_locs=frozen_map({**event.input_locs, **draft.input_locs}),
     )
 
 

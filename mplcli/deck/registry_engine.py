@@ -7,9 +7,10 @@ these in and rejects duplicates.
 
 from __future__ import annotations
 
-from mplcli.deck.variables import REAL, STRING, Var
+from mplcli.deck.variables import OUTPUT, REAL, STRING, Var
 
 _SECTION = "Atmosphere and winds"
+_TERRAIN = "Terrain"
 
 EXTRA_VARS: list[Var] = [
     Var("atmos", STRING, 1, "-", "",
@@ -31,4 +32,16 @@ EXTRA_VARS: list[Var] = [
         "parachute inflation model: reference density rho_ref; the diameter grows at "
         "d(diamp1)/dt = V sqrt(rho / rho_ref) / parif(1) (the equivalent airspeed over "
         "parif); default: Mars-GRAM mean surface density", "Aerodynamics and parachute"),
+    Var("terrain", STRING, 1, "-", "flat",
+        "the ground under the vehicle (first event only), which hagl is measured from: "
+        "'flat' (the default: the flat ground at altref), 'flat level=H' (H m above the "
+        "spheroid), 'synthetic [seed=N] [setting=value ...]' (the seeded synthetic "
+        "landing site), 'megdr FILE lat=S,N lon=W,E [offset=M]' (a MOLA MEGDR window, "
+        "the areoid M m above the spheroid) or 'grid FILE.npz [offset=M]' (a "
+        "latitude/longitude or north/east grid file); files relative to the deck file",
+        _TERRAIN),
+    Var("hagl", REAL, 1, "m", None,
+        "height above the local ground: gdalt minus the terrain's height above the "
+        "spheroid at gdlat, long (the terrain input; bilinear in a grid, NaN outside it)",
+        "Output variables (usable as event criteria)", OUTPUT),
 ]  # fmt: skip

@@ -7,10 +7,11 @@ Layers inside the engine (data flows one way):
 - :mod:`.program`: :func:`compile_deck` turns a :class:`~mplcli.deck.Deck` into an
   immutable :class:`FlightProgram` (event structure + numeric values);
 - :mod:`.dynamics` and :mod:`.integrator`: the numba-compiled numeric core (arrays in,
-  arrays out, SI; no I/O);
+  arrays out, SI; no I/O); :mod:`.ground`: the terrain under the vehicle (``hagl``);
 - :mod:`.api`: :func:`fly` and :func:`fly_batch`; :mod:`.result`: what they return.
 
-The engine reads decks and returns numbers; it never touches files or prints.
+The engine reads decks and returns numbers; it never prints, and the only files it reads
+are the terrain files a deck names (when the deck is compiled).
 """
 
 from mplcli.engine.api import fly, fly_batch, run_kernel, stack_decks, values_matrix

@@ -26,7 +26,7 @@ from numpy.typing import ArrayLike
 
 from mplcli import _jit
 from mplcli.deck.model import Deck
-from mplcli.engine import clock, dynamics, frames, guidance, integrator, stepping
+from mplcli.engine import clock, dynamics, frames, ground, guidance, integrator, stepping
 from mplcli.engine import layout as L
 from mplcli.engine.integrator import MISC_NAMES, NMISC, fly_many
 from mplcli.engine.program import KERNEL_ARRAYS, FlightProgram, compile_deck, format_key
@@ -137,6 +137,7 @@ KERNEL_MODULES = (
     guidance,
     clock,
     dynamics,
+    ground,
     frames,
     L,
     interp,

@@ -46,6 +46,7 @@ from mplcli.engine.frames import (
     ned_from_trig,
     spheroid_constants,
 )
+from mplcli.engine.ground import ground_height
 from mplcli.engine.layout import (
     ATM_EXPONENTIAL,
     ATM_GLENN,
@@ -96,6 +97,7 @@ from mplcli.engine.layout import (
     O_GAMMAR,
     O_GDALT,
     O_GDLAT,
+    O_HAGL,
     O_LONG,
     O_MACH,
     O_PRES,
@@ -128,6 +130,7 @@ from mplcli.engine.layout import (
     R_YI1T,
     ROLE_DEFAULTS,
     ROLE_GROUP,
+    S_ALTREF,
     S_ATMOS,
     S_AZVELR,
     S_CDM,
@@ -164,6 +167,8 @@ from mplcli.engine.layout import (
     S_SREF,
     S_TEM,
     S_TIME,
+    S_TRNKIND,
+    S_TRNLEV,
     S_VELR,
     S_VWUM,
     S_VWVM,
@@ -174,6 +179,8 @@ from mplcli.engine.layout import (
     T_SHARE,
     T_VARY,
     T_VLIST,
+    TRN_ALTREF,
+    TRN_FLAT,
     Y_DIAMP,
     Y_MASS,
     Y_WPROP,
@@ -567,7 +574,8 @@ def derivs(
     event and ``event_number`` its number. ``level`` :data:`.layout.LEVEL_STAGE` skips the
     angle outputs (gdlat, long, azvelr, gammar) unless a table reads them;
     :data:`.layout.LEVEL_OUTPUTS` fills every output except the down/cross range and the
-    inertial state, which :data:`.layout.LEVEL_FULL` adds.
+    inertial state, which :data:`.layout.LEVEL_FULL` adds (``hagl``, the height above the
+    ground, only from :data:`.layout.LEVEL_OUTPUTS` up, see :mod:`.ground`).
     """
     x = y[0]
     yy = y[1]
@@ -596,6 +604,15 @@ def derivs(
         o[O_LONG] = math.atan2(so, co) / DEG
         o[O_AZVELR] = az
         o[O_GAMMAR] = math.atan2(-wr, math.sqrt(ur * ur + vr * vr)) / DEG
+        if level > 0:
+            # the height above the ground (see .ground); a flat ground needs no call
+            kind = f[S_TRNKIND]
+            if kind == TRN_ALTREF:
+                o[O_HAGL] = h - f[S_ALTREF]
+            elif kind == TRN_FLAT:
+                o[O_HAGL] = h - f[S_TRNLEV]
+            else:
+                o[O_HAGL] = h - ground_height(f, pool, o[O_GDLAT], o[O_LONG])
     o[O_TIME] = t
     o[O_TDURP] = t - t_event
     o[O_EVENT] = event_number

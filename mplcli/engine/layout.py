@@ -23,14 +23,14 @@ OUTPUT_NAMES: tuple[str, ...] = (
     "time", "tdurp", "event", "gdalt", "gdlat", "long", "velr", "azvelr", "gammar",
     "ur", "vr", "wr", "wprop", "weight", "thrust", "eta", "bnkang", "alpha", "beta",
     "diamp1", "cd", "cl", "q", "mach", "rho", "pres", "atem", "uw", "vw",
-    "downrange", "crossrange", "xi", "yi", "zi", "vxi", "vyi", "vzi", "cdp1",
+    "downrange", "crossrange", "xi", "yi", "zi", "vxi", "vyi", "vzi", "cdp1", "hagl",
 )  # fmt: skip
 (
     O_TIME, O_TDURP, O_EVENT, O_GDALT, O_GDLAT, O_LONG, O_VELR, O_AZVELR, O_GAMMAR,
     O_UR, O_VR, O_WR, O_WPROP, O_WEIGHT, O_THRUST, O_ETA, O_BNKANG, O_ALPHA, O_BETA,
     O_DIAMP1, O_CD, O_CL, O_Q, O_MACH, O_RHO, O_PRES, O_ATEM, O_UW, O_VW,
-    O_DOWNRANGE, O_CROSSRANGE, O_XI, O_YI, O_ZI, O_VXI, O_VYI, O_VZI, O_CDP1,
-) = range(38)  # fmt: skip
+    O_DOWNRANGE, O_CROSSRANGE, O_XI, O_YI, O_ZI, O_VXI, O_VYI, O_VZI, O_CDP1, O_HAGL,
+) = range(39)  # fmt: skip
 NOUT = len(OUTPUT_NAMES)
 
 #: Units of the outputs (degrees for angles), for reports and file metadata.
@@ -41,7 +41,7 @@ OUTPUT_UNITS: dict[str, str] = {
     "beta": "deg", "diamp1": "m", "cd": "-", "cl": "-", "q": "Pa", "mach": "-",
     "rho": "kg/m^3", "pres": "Pa", "atem": "K", "uw": "m/s", "vw": "m/s", "downrange": "m",
     "crossrange": "m", "xi": "m", "yi": "m", "zi": "m", "vxi": "m/s", "vyi": "m/s",
-    "vzi": "m/s", "cdp1": "-",
+    "vzi": "m/s", "cdp1": "-", "hagl": "m",
 }  # fmt: skip
 
 #: Criterion aliases: POST names that mean the same output.
@@ -86,6 +86,13 @@ SETTING_NAMES: tuple[str, ...] = (
     *(f"navs{i}" for i in range(1, 7)),
     "navsd",
     "navr1", "navr2",
+    # internal: the terrain under the vehicle (first event only, from the deck's terrain
+    # input; see :mod:`.ground`): its kind, the flat level or the grid's spheroid offset,
+    # 1 for planetocentric grid latitudes, the grid spheroid's re and e^2, a local grid's
+    # centre and metres per radian north and east, the pool offsets and sizes of the
+    # grid's two axes and of its heights
+    "trnkind", "trnlev", "trnpc", "trnre", "trne2", "trnlat0", "trnlon0", "trnkn", "trnke",
+    "trnx", "trnnx", "trny", "trnny", "trnv",
 )  # fmt: skip
 S: dict[str, int] = {name: i for i, name in enumerate(SETTING_NAMES)}
 NS = len(SETTING_NAMES)
@@ -129,6 +136,17 @@ S_NAVB, S_NAVS = S["navb1"], S["navs1"]
 S_NAVR = S["navr1"]
 #: iguid(1) codes: steering by aerodynamic angles, or by POST's relative Euler angles.
 STEER_AERO, STEER_EULER = 0, 2
+S_TRNKIND, S_TRNLEV, S_TRNPC, S_TRNRE, S_TRNE2 = (
+    S["trnkind"], S["trnlev"], S["trnpc"], S["trnre"], S["trne2"],
+)  # fmt: skip
+S_TRNLAT0, S_TRNLON0, S_TRNKN, S_TRNKE = S["trnlat0"], S["trnlon0"], S["trnkn"], S["trnke"]
+S_TRNX, S_TRNNX, S_TRNY, S_TRNNY, S_TRNV = (
+    S["trnx"], S["trnnx"], S["trny"], S["trnny"], S["trnv"],
+)  # fmt: skip
+#: trnkind codes: flat at ``altref`` (the default: ``hagl = gdalt - altref``), flat at
+#: ``trnlev``, a grid in geodetic (or planetocentric) latitude and east longitude, a grid
+#: in north/east metres around a centre (see :mod:`.ground`).
+TRN_ALTREF, TRN_FLAT, TRN_LATLON, TRN_LOCAL = range(4)
 #: npc(2) codes: the integration method and, for the error-controlled ones, the relative
 #: tolerance per step (see :mod:`.integrator`).
 INTEGRATORS = {0: ("rk4", 0.0), 1: ("rk4", 0.0), 2: ("dp54", 1e-9), 3: ("dp54", 1e-8),

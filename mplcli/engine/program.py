@@ -27,6 +27,12 @@ angles) may change at any event; it selects how engine 1's thrust is pointed (se
 :mod:`.frames`). A closed-loop guidance law (``guidm``, see :mod:`.guidance`) overrides
 the channels it commands with constants at each guidance cycle.
 
+**Terrain** (``terrain``, first event only; see :mod:`.ground` and
+:mod:`mplcli.environment.terrain.spec`) is loaded when the deck is compiled: a grid's axes
+and heights follow the tables in the pool, its description fills the ``trn...`` settings.
+Without the input (or with ``'flat'``) the ground is flat at ``altref``: those settings
+are zeros and the pool holds only the tables.
+
 **Tables** are interpolated linearly and extrapolated linearly past their ends whatever
 their flag fields (the ``1, 1, 1`` after the counts) say. An atmosphere table's independent
 variable must be known before the atmosphere (gdalt, time, tdurp, velr, ...); wind tables
@@ -38,6 +44,7 @@ from __future__ import annotations
 import hashlib
 from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
+from pathlib import Path
 from types import MappingProxyType
 
 import numpy as np
@@ -45,7 +52,9 @@ import numpy as np
 from mplcli.deck.model import Deck, Event, Table
 from mplcli.deck.registry import VARIABLES
 from mplcli.engine import layout as L
-from mplcli.errors import MplcliError
+from mplcli.engine.ground import pack_terrain
+from mplcli.environment.terrain.spec import load_terrain, parse_terrain
+from mplcli.errors import DeckError, Diagnostic, MplcliError
 
 Key = tuple[float, str, "int | None"]
 
@@ -194,6 +203,8 @@ class _Compiler:
         self.npc5: int = 0
         self.npc6: int = 0
         self.npc2: int = 1
+        self.terrain: tuple[Event, str] | None = None  # the event setting it, and its text
+        self.pool_tail = np.empty(0)  # a terrain grid's axes and heights, after the tables
         # iguid(1) becomes a setting only in decks that steer by Euler angles somewhere
         self.euler = any(_iguid1(ev) == L.STEER_EULER for ev in deck.events)
 
@@ -225,6 +236,12 @@ class _Compiler:
         if name in INFORMATIONAL:
             if name not in {"event", "critr", "value", "endphs", "endprb", "endjob", "fesn"}:
                 self.ignored.add(name)
+            return None
+        if name == "terrain":
+            if not first:
+                raise self.fail(ev, "terrain (the ground under the vehicle) can only be set "
+                                "at the first event")  # fmt: skip
+            self.terrain = (ev, str(v))
             return None
         if name == "atmos":
             if not first:
@@ -455,6 +472,7 @@ class _Compiler:
                     f"{deck.path}: the table atmosphere (npc(5) = 6) needs the "
                     f"tables {', '.join(sorted(missing))}"
                 )
+        self.ground(first_inputs)
         arrays = self.arrays(kind, crit, vcol, final, number, reset)
         digest = _digest(arrays, self.keys)
         keys = tuple(self.keys)
@@ -472,6 +490,33 @@ class _Compiler:
             ignored=tuple(sorted(self.ignored)),
             column=MappingProxyType({k: i for i, k in enumerate(keys)}),
         )
+
+    def ground(self, first_inputs: Mapping) -> None:
+        """Load the terrain the deck names (see :mod:`.ground`) into the settings and, for
+        a grid, the end of the pool."""
+        if self.terrain is None:
+            return  # the default flat ground at altref: the settings' zeros say so
+        ev, text = self.terrain
+        loc = ev.input_locs.get("terrain")
+        base = Path(loc.file).parent if loc is not None else Path(self.deck.path).parent
+        re, rp = (first_inputs.get(k, VARIABLES[k].default) for k in ("re", "rp"))
+        try:
+            spec = parse_terrain(text, base)
+            terrain = load_terrain(spec, float(re), float(rp))
+            slots, floats = pack_terrain(terrain, len(self.px) + len(self.pv))
+        except MplcliError as exc:
+            message = f"terrain = {text!r}: {exc}"
+            if loc is not None:
+                raise DeckError([Diagnostic(loc, message)]) from None
+            raise self.fail(ev, message) from None
+        for slot, value in slots.items():
+            self.s0[slot] = value
+        self.pool_tail = floats
+
+    def pool(self) -> np.ndarray:
+        """The table breakpoints, the table values, then any terrain grid."""
+        tables = np.array(self.px + self.pv, dtype=float)
+        return np.concatenate([tables, self.pool_tail]) if self.pool_tail.size else tables
 
     def arrays(self, kind, crit, vcol, final, number, reset) -> dict[str, np.ndarray]:
         def csr(rows: list[list[tuple]], width: int) -> tuple[np.ndarray, list[np.ndarray]]:
@@ -491,7 +536,7 @@ class _Compiler:
             "ev_kind": kind, "ev_crit": crit, "ev_vcol": vcol, "ev_final": final,
             "ev_number": number, "ev_reset": reset, "asg_ptr": asg_ptr, "asg_slot": asg_slot,
             "asg_op": asg_op, "asg_vcol": asg_vcol, "tas_ptr": tas_ptr, "tas_role": tas_role,
-            "tas_tid": tas_tid, "hdr": hdr, "pool": np.array(self.px + self.pv, dtype=float),
+            "tas_tid": tas_tid, "hdr": hdr, "pool": self.pool(),
             "s0": self.s0,
         }  # fmt: skip
         return {k: _frozen(np.ascontiguousarray(v)) for k, v in arrays.items()}

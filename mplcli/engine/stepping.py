@@ -52,6 +52,7 @@ from mplcli.engine.layout import (
     O_GAMMAR,
     O_GDALT,
     O_GDLAT,
+    O_HAGL,
     O_LONG,
     O_Q,
     O_TDURP,
@@ -99,6 +100,8 @@ def level_of(code: int) -> int:
     if code == O_DOWNRANGE or code == O_CROSSRANGE or (O_XI <= code <= O_VXI + 2):
         return LEVEL_FULL
     if code == O_GDLAT or code == O_LONG or code == O_AZVELR or code == O_GAMMAR:
+        return LEVEL_OUTPUTS
+    if code == O_HAGL:  # the ground is found at the vehicle's gdlat and long
         return LEVEL_OUTPUTS
     return LEVEL_STAGE
 
