@@ -59,6 +59,7 @@ from mplcli.engine.layout import (
     TRN_LOCAL,
 )
 from mplcli.environment.geodesy import eccentricity_squared, radii_of_curvature
+from mplcli.environment.interp import segment
 from mplcli.environment.terrain import (
     FlatTerrain,
     LatLonGridTerrain,
@@ -74,20 +75,12 @@ _DEG = 180.0 / math.pi  # as numpy.degrees multiplies
 
 @hot
 def grid_cell(x: float, pool: np.ndarray, off: int, n: int) -> int:
-    """The cell ``i`` (0 .. n - 2) with ``axis[i] <= x < axis[i + 1]`` of the ascending
-    axis ``pool[off : off + n]`` (``n - 2`` at its last node, as numpy's
-    ``searchsorted(..., side="right") - 1`` clipped), -1 outside the axis or for NaN."""
+    """The cell ``i`` (0 .. n - 2) of the ascending axis ``pool[off : off + n]`` that holds
+    ``x`` (:func:`mplcli.environment.interp.segment`; on a node either neighbour gives the
+    same bilinear value), -1 outside the axis or for NaN."""
     if not (pool[off] <= x <= pool[off + n - 1]):
         return -1
-    lo = 0
-    hi = n - 1
-    while hi - lo > 1:
-        mid = (lo + hi) // 2
-        if pool[off + mid] <= x:
-            lo = mid
-        else:
-            hi = mid
-    return lo
+    return segment(x, pool, off, n)
 
 
 @hot
