@@ -21,6 +21,7 @@ from typing import Any
 
 import numpy as np
 
+from mplcli.environment.terrain.spec import parse_terrain
 from mplcli.errors import MplcliError
 from mplcli.mission.controls import DIMS, INTEGRATOR_CODES, ControlSpace, control_space
 from mplcli.mission.cost import CostConfig
@@ -36,6 +37,9 @@ class FlightSettings:
     #: the decks' ``npc(2)``: 1, fixed-step RK4 at the deck's dt; 2-5, Dormand-Prince 5(4)
     #: with error control at relative tolerance 1e-9 ... 1e-6 per step
     integrator: int = 1
+    #: the ground the decks land on, their ``terrain`` input (``docs/guide/terrain.md``; a
+    #: file name relative to the current directory); None: the flat ground at altref
+    terrain: str | None = None
 
     def __post_init__(self) -> None:
         if isinstance(self.integrator, bool) or self.integrator not in INTEGRATOR_CODES:
@@ -43,6 +47,16 @@ class FlightSettings:
                 f"[flight] integrator must be one of {', '.join(map(str, INTEGRATOR_CODES))} "
                 f"(the deck's npc(2)), got {self.integrator!r}"
             )
+        if self.terrain is not None:
+            if not isinstance(self.terrain, str):
+                raise MplcliError(
+                    f"[flight] terrain must be a string (a deck's terrain input, e.g. "
+                    f"'synthetic seed=3'), got {self.terrain!r}"
+                )
+            try:
+                parse_terrain(self.terrain)
+            except MplcliError as exc:
+                raise MplcliError(f"[flight] terrain = {self.terrain!r}: {exc}") from None
 
 
 @dataclass(frozen=True)
@@ -186,7 +200,10 @@ class CampaignConfig:
             "bounds": {k: list(v) for k, v in self.bounds.items()},
         }
         if self.flight != FlightSettings():  # the default flies as before: same digest
-            out["flight"] = asdict(self.flight)
+            flight = asdict(self.flight)
+            if flight["terrain"] is None:  # absent before it existed: same digest
+                del flight["terrain"]
+            out["flight"] = flight
         if self.polish != PolishSettings():
             out["polish"] = asdict(self.polish)
         return out

@@ -12,6 +12,11 @@ Every particle's cost reads the engine's per-step extrema (limits broken between
 records count; see :mod:`mplcli.mission.cost`), and the results row carries the best
 flight's (:data:`LIMIT_COLUMNS`), so a report can say which limits bound.
 
+Over a ``[flight] terrain`` the decks land on it (:func:`flight_target`: the target at the
+ground's height there) and the cost reads the heights above a grid terrain's ground
+(``hagl``; :func:`mplcli.mission.cost.evaluate`); the results' ``altitude_miss_m`` is then
+the touchdown's ``hagl``.
+
 The PSO's random stream comes only from the task's seed, so a state's result does not
 depend on which worker ran it or in what order.
 """
@@ -34,7 +39,7 @@ from mplcli.engine import FlightProgram, compile_deck, fly, run_kernel
 from mplcli.engine import layout as L
 from mplcli.mission.controls import NAMES, render_state_text
 from mplcli.mission.cost import TERMS, CostBreakdown, evaluate, local_offsets_m
-from mplcli.mission.program import apply_controls, mpl_program
+from mplcli.mission.program import apply_controls, landing_target, mpl_program, over_grid
 from mplcli.pipeline import columns
 from mplcli.pso import EpochProgress, optimize
 
@@ -43,7 +48,7 @@ Array = NDArray[np.float64]
 #: Outputs the cost reads from each trajectory.
 COST_COLUMNS: tuple[str, ...] = (
     "time", "event", "gdalt", "gdlat", "long", "ur", "vr", "wr", "wprop", "thrust", "eta",
-    "bnkang",
+    "bnkang", "hagl",
 )  # fmt: skip
 _COL = {name: L.OUTPUT_NAMES.index(name) for name in COST_COLUMNS}
 _UR, _VR, _WR = (L.OUTPUT_NAMES.index(name) for name in ("ur", "vr", "wr"))
@@ -89,6 +94,10 @@ class SwarmCost:
     def __init__(self, program: FlightProgram, config: CampaignConfig) -> None:
         self.program = program
         self.config = config
+        #: the point the flights aim at (over a terrain its altitude is the ground's there)
+        #: and whether the cost reads the heights above a grid terrain (:func:`over_grid`)
+        self.target = flight_target(config)
+        self.on_terrain = over_grid(config.flight.terrain)
         self.best: CostBreakdown | None = None
         self.history: list[tuple[float, float, float, int]] = []
         self.evaluations = 0
@@ -112,7 +121,8 @@ class SwarmCost:
             rows = batch.records[batch.offsets[i] : batch.offsets[i + 1]]
             traj = {name: rows[:, k] for name, k in _COL.items()}
             measured = {name: float(v[i]) for name, v in extrema.items()}
-            out.append(evaluate(traj, self.config.target, self.config.cost, status[i], measured))
+            out.append(evaluate(traj, self.target, self.config.cost, status[i], measured,
+                                self.on_terrain))  # fmt: skip
         return out
 
     def costs(self, x: Array) -> Array:
@@ -139,23 +149,36 @@ class SwarmCost:
         and the down speed less ``[polish] descent_mps``, m/s; the parafoil bank beyond
         the limit times ``bank_weight``) and the costs."""
         costs = self.costs(x)
-        f, target = self.last_final, self.config.target
+        f, target = self.last_final, self.target
         north, east = local_offsets_m(f[:, L.O_GDLAT], f[:, L.O_LONG], target)
+        if self.on_terrain:  # the height above the local ground
+            height = f[:, L.O_HAGL]
+        else:
+            height = f[:, L.O_GDALT] - float(target["altref"])
         settings = self.config.polish
         bank = self.last_extrema["max_bank_lifting_deg"]
         over = np.nan_to_num(bank - self.config.cost.parafoil_bank_limit_deg, nan=0.0)
         residuals = np.column_stack((
-            north, east, f[:, L.O_GDALT] - float(target["altref"]),
+            north, east, height,
             f[:, _UR], f[:, _VR], f[:, _WR] - settings.descent_mps,
             settings.bank_weight * np.maximum(over, 0.0),
         ))  # fmt: skip
         return residuals, costs
 
 
+def flight_target(config: CampaignConfig) -> dict[str, float]:
+    """The point a campaign's decks land on and its cost aims at: ``[target]``, over a
+    ``[flight] terrain`` at the ground's height there
+    (:func:`mplcli.mission.program.landing_target`)."""
+    return landing_target(config.target, config.flight.terrain)
+
+
 def state_program(state: Mapping[str, float], config: CampaignConfig) -> FlightProgram:
-    """The compiled MPL program of one state for a campaign: its target and bounds
-    (:func:`mplcli.mission.program.mpl_program`)."""
-    return mpl_program(state, config.target, config.bounds, config.flight.integrator)
+    """The compiled MPL program of one state for a campaign: its target, bounds, integrator
+    and terrain (:func:`mplcli.mission.program.mpl_program`)."""
+    flight = config.flight
+    return mpl_program(state, flight_target(config), config.bounds, flight.integrator,
+                       flight.terrain)  # fmt: skip
 
 
 #: Results columns of the limits the best flight came to, measured on every integration
@@ -336,15 +359,18 @@ def solve_state(task: StateTask) -> StateOutcome:
 
     best = result.best_position
     title = f"state_{task.state_id:03d}.inp"
-    text = render_state_text(
-        task.state, best, config.target, title=title, integrator=config.flight.integrator
-    )
+    target, on_terrain, flight = cost.target, cost.on_terrain, config.flight
+    text = render_state_text(task.state, best, target, title=title,
+                             integrator=flight.integrator, terrain=flight.terrain)  # fmt: skip
     flown = fly(compile_deck(parse_text(text, title)))
     columns = {name: np.asarray(flown.columns[name]) for name in COST_COLUMNS}
-    final = evaluate(columns, config.target, config.cost, flown.status, flown.extrema)
+    final = evaluate(columns, target, config.cost, flown.status, flown.extrema, on_terrain)
     offsets = flown.target_offset()
+    if on_terrain:  # the altitude miss: the height above the local ground
+        offsets["altitude"] = float(flown.final["hagl"])
+        offsets["distance"] = math.hypot(offsets["horizontal"], offsets["altitude"])
     north, east = local_offsets_m(
-        np.array([flown.final["gdlat"]]), np.array([flown.final["long"]]), config.target
+        np.array([flown.final["gdlat"]]), np.array([flown.final["long"]]), target
     )
 
     row: dict[str, object] = {"state_id": task.state_id, "source_index": task.source_index}

@@ -252,8 +252,8 @@ _TARGET = _vars(
             1,
             "m",
             0.0,
-            "target geodetic altitude (the landing surface); falling through it before the "
-            "final event stops the run with status impact",
+            "target geodetic altitude (the landing surface); without a terrain input, "
+            "falling through it before the final event stops the run with status impact",
         ),
     ],
 )

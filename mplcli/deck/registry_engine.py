@@ -38,8 +38,9 @@ EXTRA_VARS: list[Var] = [
         "spheroid), 'synthetic [seed=N] [setting=value ...]' (the seeded synthetic "
         "landing site), 'megdr FILE lat=S,N lon=W,E [offset=M]' (a MOLA MEGDR window, "
         "the areoid M m above the spheroid) or 'grid FILE.npz [offset=M]' (a "
-        "latitude/longitude or north/east grid file); files relative to the deck file",
-        _TERRAIN),
+        "latitude/longitude or north/east grid file); files relative to the deck file. "
+        "Falling through the ground (hagl through 0) before the final event stops the run "
+        "with status impact", _TERRAIN),
     Var("hagl", REAL, 1, "m", None,
         "height above the local ground: gdalt minus the terrain's height above the "
         "spheroid at gdlat, long (the terrain input; bilinear in a grid, NaN outside it)",

@@ -41,7 +41,10 @@ instant fire one after another: the armed secondary first, then the primary.
 
 **Stops.** The run ends ``ok`` when a final event fires (``endprb``, ``endjob``, or the
 ``fesn`` event; if no event is marked, the deck's last). Otherwise it stops with status
-``impact`` (``gdalt`` falls through ``altref``, the landing surface), ``altmin``
+``impact`` (the vehicle falls through the ground, ``hagl`` through 0: over the default
+flat ground ``gdalt`` through ``altref``, the landing surface; over ``'flat level=H'``
+``gdalt`` through ``H``; over a grid ``hagl`` itself, so a grid's ``hagl`` is computed at
+every step's end, and where it is NaN, off the grid, there is no impact), ``altmin``
 (falls through ``altmin``), ``altmax`` (rises through ``altmax``), ``maxtim`` (time reaches
 ``maxtim``), ``nan`` (a non-finite state) or ``steps`` (more than
 :data:`.layout.MAX_STEPS` steps). Altitude stops land on the crossing like events; when an
@@ -67,9 +70,10 @@ accepts (the start, every integration step's end, every event before and after i
 inputs apply, every record, a propellant cut-off and the stop) is folded into the
 largest dynamic pressure, the largest ``|bnkang|`` while lifting (the lift coefficient in
 force non-zero) and while thrusting (thrust > 0), the smallest and largest ``eta`` and the
-largest thrust tilt from the local vertical while thrusting, and the smallest ``gdalt``
-and ``wprop``: limits are measured on every step, not on the ``pinc`` records only. The
-bookkeeping reads the outputs the loop computes anyway; it changes no other number.
+largest thrust tilt from the local vertical while thrusting, and the smallest ``gdalt``,
+``wprop`` and ``hagl``: limits are measured on every step, not on the ``pinc`` records
+only. The bookkeeping reads the outputs the loop computes anyway; it changes no other
+number.
 
 **Propellant.** While engine 1 burns and draws from the tanks (``iwpf(1) = 1``), the
 instant ``wprop`` reaches 0 is found like an event; the engine is then cut for the rest
@@ -107,6 +111,7 @@ from mplcli.engine.layout import (
     NS,
     NY,
     O_GDALT,
+    O_HAGL,
     O_TDURP,
     O_WPROP,
     S_ALTMAX,
@@ -132,6 +137,8 @@ from mplcli.engine.layout import (
     S_RP,
     S_RTOL,
     S_TIME,
+    S_TRNKIND,
+    S_TRNLEV,
     S_WGTSG,
     S_WJETT,
     S_WPROPI,
@@ -144,6 +151,9 @@ from mplcli.engine.layout import (
     ST_RUNNING,
     ST_STEPS,
     T_HDR,
+    TRN_ALTREF,
+    TRN_FLAT,
+    TRN_LATLON,
     Y_DIAMP,
     Y_MASS,
     Y_WPROP,
@@ -367,7 +377,8 @@ def fly_one(
             break
 
         # --- monitors at the step start (o is valid at (t, y))
-        lvl = LEVEL_STAGE
+        trn = f[S_TRNKIND]
+        lvl = LEVEL_STAGE if trn < TRN_LATLON else LEVEL_OUTPUTS  # a grid's impact: hagl
         g_sec = 0.0
         g_pri = 0.0
         for cand in (sec, next_p):
@@ -384,6 +395,7 @@ def fly_one(
                 else:
                     g_pri = cval - values[ev_vcol[cand]]
         alt0 = o[O_GDALT]
+        hagl0 = o[O_HAGL]  # valid over a grid (every step's end computes it there)
         wprop0 = o[O_WPROP]
         burning = f[S_IENG] == 1.0 and f[S_IWPF] == 1.0 and f[S_CUTOFF] == 0.0
         if burning and wprop0 <= 0.0:
@@ -488,14 +500,19 @@ def fly_one(
                         continue
                     code = O_WPROP
                     g0 = wprop0
-                elif kind == _K_IMPACT:
-                    value = f[S_ALTREF]
+                elif kind == _K_IMPACT:  # the ground: hagl falls through 0
+                    if trn == TRN_ALTREF:
+                        value = f[S_ALTREF]
+                    elif trn == TRN_FLAT:
+                        value = f[S_TRNLEV]
+                    else:
+                        code = O_HAGL
                 elif kind == _K_ALTMIN:
                     value = f[S_ALTMIN]
                 else:
                     value = f[S_ALTMAX]
                 if kind != _K_CUT:
-                    g0 = alt0 - value
+                    g0 = (hagl0 if code == O_HAGL else alt0) - value
                 g1 = o_end[code] - value
                 if kind == _K_ALTMAX:
                     if not (g0 < 0.0 and g1 >= 0.0):

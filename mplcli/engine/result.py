@@ -53,13 +53,24 @@ def target_offsets(final: np.ndarray, misc: np.ndarray) -> dict[str, np.ndarray]
     }
 
 
-def _reason(status: int, t: float, last_event: str, misc_row: np.ndarray) -> str:
+def _ground(misc_row: np.ndarray, s0: np.ndarray) -> str:
+    """What the impact stop tested: the ground of the program's settings ``s0``."""
+    kind = s0[L.S_TRNKIND]
+    if kind == L.TRN_ALTREF:
+        return f"gdalt fell through altref = {misc_row[_M['altref']]:g} m"
+    if kind == L.TRN_FLAT:
+        return f"gdalt fell through the flat ground at {s0[L.S_TRNLEV]:g} m"
+    return "hagl fell through 0 (the terrain)"
+
+
+def _reason(status: int, t: float, last_event: str, misc_row: np.ndarray,
+            s0: np.ndarray) -> str:  # fmt: skip
     if status == L.ST_OK:
         return f"final event {last_event} fired at t = {t:.6g} s"
     if status == L.ST_IMPACT:
         return (
-            f"ground impact: gdalt fell through altref = {misc_row[_M['altref']]:g} m at "
-            f"t = {t:.6g} s before the final event (last event fired: {last_event})"
+            f"ground impact: {_ground(misc_row, s0)} at t = {t:.6g} s before the final "
+            f"event (last event fired: {last_event})"
         )
     if status == L.ST_ALTMIN:
         return f"gdalt fell through altmin at t = {t:.6g} s (last event fired: {last_event})"
@@ -191,8 +202,8 @@ class BatchResult:
         """Per trajectory, the extrema the flight loop measured on every accepted step
         (:data:`.stepping.EXTREMA_NAMES`: ``max_q_pa``, ``max_bank_lifting_deg``,
         ``max_bank_thrusting_deg``, ``min_eta_thrusting``, ``max_eta_thrusting``,
-        ``max_tilt_thrusting_deg``, ``min_gdalt_m``, ``min_wprop_n``; NaN where the phase
-        never occurred), not only on the recorded rows."""
+        ``max_tilt_thrusting_deg``, ``min_gdalt_m``, ``min_wprop_n``, ``min_hagl_m``; NaN
+        where the phase never occurred), not only on the recorded rows."""
         return {name: np.asarray(self.misc[:, _M[name]], dtype=float) for name in EXTREMA_NAMES}
 
     def __len__(self) -> int:
@@ -230,7 +241,7 @@ class BatchResult:
 
     def reason(self, i: int) -> str:
         return _reason(int(self.status[i]), float(self.final[i, L.O_TIME]),
-                       self._last_event(i), self.misc[i])  # fmt: skip
+                       self._last_event(i), self.misc[i], self.program.arrays["s0"])  # fmt: skip
 
     def _last_event(self, i: int) -> str:
         fired = np.flatnonzero(self.event_state[i] == L.EV_FIRED)

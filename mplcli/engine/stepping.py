@@ -82,7 +82,11 @@ from mplcli.engine.layout import (
     S_NAVSD,
     S_RE,
     S_RP,
+    S_TRNKIND,
+    S_TRNLEV,
     STEER_EULER,
+    TRN_ALTREF,
+    TRN_FLAT,
     Y_DIAMP,
     Y_MASS,
     Y_WPROP,
@@ -407,13 +411,16 @@ def guidance_cycle(t, y, f, o, gm, k, nav, cmd, cmd_set):
 #: (before and after its inputs apply), every record and the stop. "Lifting": the lift
 #: coefficient in force is non-zero (the MPL deck's parafoil, events 25 to 250);
 #: "thrusting": engine 1 delivers thrust (> 0). NaN where the phase never occurs.
+#: ``min_hagl_m`` is the smallest height above the local ground (``hagl``, see
+#: :mod:`.ground`): over a flat ground ``gdalt`` less its level, the same subtraction
+#: ``hagl`` is; over a grid the loop computes ``hagl`` at every accepted state.
 EXTREMA_NAMES = (
     "max_q_pa", "max_bank_lifting_deg", "max_bank_thrusting_deg", "min_eta_thrusting",
-    "max_eta_thrusting", "max_tilt_thrusting_deg", "min_gdalt_m", "min_wprop_n",
+    "max_eta_thrusting", "max_tilt_thrusting_deg", "min_gdalt_m", "min_wprop_n", "min_hagl_m",
 )  # fmt: skip
 NX = len(EXTREMA_NAMES)
 (X_MAX_Q, X_MAX_BANK_LIFT, X_MAX_BANK_THRUST, X_MIN_ETA, X_MAX_ETA, X_MAX_TILT, X_MIN_GDALT,
- X_MIN_WPROP) = range(NX)  # fmt: skip
+ X_MIN_WPROP, X_MIN_HAGL) = range(NX)  # fmt: skip
 _DEG = math.pi / 180.0
 
 
@@ -487,6 +494,13 @@ def measure(x, t, f, ti, o):
     _more(x, X_MAX_Q, o[O_Q])
     _less(x, X_MIN_GDALT, o[O_GDALT])
     _less(x, X_MIN_WPROP, o[O_WPROP])
+    kind = f[S_TRNKIND]
+    if kind == TRN_ALTREF:
+        _less(x, X_MIN_HAGL, o[O_GDALT] - f[S_ALTREF])
+    elif kind == TRN_FLAT:
+        _less(x, X_MIN_HAGL, o[O_GDALT] - f[S_TRNLEV])
+    else:  # a grid: hagl is computed at every state the loop accepts
+        _less(x, X_MIN_HAGL, o[O_HAGL])
     bank = abs(o[O_BNKANG])
     if o[O_CL] != 0.0:
         _more(x, X_MAX_BANK_LIFT, bank)

@@ -39,6 +39,7 @@ from mplcli.deck import parse_text
 from mplcli.deck.render import render_deck, render_text
 from mplcli.engine import compile_deck
 from mplcli.engine.program import Key, format_key
+from mplcli.environment.terrain.spec import parse_terrain
 from mplcli.errors import MplcliError
 from mplcli.pipeline.columns import TEMPLATE_SPHERICAL
 
@@ -291,19 +292,51 @@ def as_vector(x: object) -> NDArray[np.float64]:
     return arr
 
 
+def terrain_params(terrain: str | None, altref: float) -> dict[str, object]:
+    """The template parameters of the ground the MPL deck lands on (None or blank: none,
+    the flat ground at ``altref``, as the deck always assumed).
+
+    ``terrain`` is the deck's ``terrain`` input (:mod:`mplcli.environment.terrain.spec`);
+    a file it names is taken relative to the current directory and written with its
+    absolute path, so the rendered deck flies from anywhere. A flat terrain also gives
+    ``surface``, its height (``'flat'``: ``altref``; ``'flat level=H'``: ``H``): the
+    template then writes the jettison and touchdown criteria on ``gdalt`` at the same
+    heights above the ground, so ``'flat'`` flies bit for bit as no terrain does. Any
+    other terrain's criteria are on ``hagl``.
+
+    Raises
+    ------
+    MplcliError
+        For a malformed terrain input or a missing file (saying what was expected).
+    """
+    if terrain is None or not str(terrain).split():
+        return {}
+    words = str(terrain).split()
+    spec = parse_terrain(" ".join(words))
+    if spec.path is not None:
+        words[1] = str(Path(spec.path).resolve())
+    params: dict[str, object] = {"terrain": " ".join(words)}
+    if spec.kind == "flat":
+        level = spec.option("level")
+        params["surface"] = float(altref) if level is None else float(level)
+    return params
+
+
 def template_params(
     state: Mapping[str, float],
     x: object,
     target: Mapping[str, float] | None = None,
     title: str | None = None,
     integrator: int = 1,
+    terrain: str | None = None,
 ) -> dict[str, object]:
     """Parameters of ``templates/mpl.inp.j2`` for one handoff state and control vector.
 
     Values are plain Python floats, which Jinja prints with ``repr``: the rendered deck
     holds every number exactly (a deck parsed back gives the same floats). ``integrator``
     is the deck's ``npc(2)``: 1, fixed-step RK4 at ``dt``; 2-5, error-controlled
-    Dormand-Prince steps (``docs/deck-reference.md``).
+    Dormand-Prince steps (``docs/deck-reference.md``). ``terrain`` is the ground the deck
+    lands on (:func:`terrain_params`; None: the flat ground at ``altref``).
     """
     if integrator not in INTEGRATOR_CODES:
         raise MplcliError(
@@ -313,8 +346,10 @@ def template_params(
     vec = as_vector(x)
     params: dict[str, object] = {k: float(state[k]) for k in STATE_PARAMS}
     params.update({name: float(v) for name, v in zip(NAMES, vec, strict=True)})
-    params.update({k: float(v) for k, v in {**DEFAULT_TARGET, **(target or {})}.items()})
+    aim = {k: float(v) for k, v in {**DEFAULT_TARGET, **(target or {})}.items()}
+    params.update(aim)
     params["integrator"] = int(integrator)
+    params.update(terrain_params(terrain, aim["altref"]))
     if title is not None:
         params["title"] = title
     return params
@@ -326,10 +361,12 @@ def render_state_text(
     target: Mapping[str, float] | None = None,
     title: str | None = None,
     integrator: int = 1,
+    terrain: str | None = None,
 ) -> str:
-    """The MPL deck text for one state and control vector (``integrator``: its ``npc(2)``)."""
+    """The MPL deck text for one state and control vector (``integrator``: its ``npc(2)``;
+    ``terrain``: the ground it lands on, :func:`terrain_params`)."""
     _checked_template()
-    return render_text(TEMPLATE, template_params(state, x, target, title, integrator))
+    return render_text(TEMPLATE, template_params(state, x, target, title, integrator, terrain))
 
 
 def render_state_deck(
@@ -337,10 +374,13 @@ def render_state_deck(
     x: object,
     output: str | Path,
     target: Mapping[str, float] | None = None,
+    terrain: str | None = None,
 ) -> None:
-    """Render, check and atomically write the MPL deck of one state and control vector."""
+    """Render, check and atomically write the MPL deck of one state and control vector
+    (``terrain``: the ground it lands on, :func:`terrain_params`)."""
     _checked_template()
-    render_deck(TEMPLATE, template_params(state, x, target, Path(output).name), output)
+    params = template_params(state, x, target, Path(output).name, terrain=terrain)
+    render_deck(TEMPLATE, params, output)
 
 
 def deck_targets() -> tuple[tuple[int, str, int | None], ...]:

@@ -53,6 +53,13 @@ Then, in the seed's order:
    run with a ground impact before the touchdown event was armed) -> x
    ``below_surface_factor`` (1e55).
 
+**Over a terrain** (``evaluate(..., on_terrain=True)``: a deck that names one, see
+``docs/guide/terrain.md``) the surface is the local ground: every height above it
+(``end_alt``, ``engine_alt``, ``track_alt``, the below-surface test) is the trajectory's
+``hagl`` and the extremum ``min_hagl_m``, the target's altitude is the ground's height at
+the target, and the miss is the horizontal distance and the end ``hagl`` in quadrature
+(:func:`terrain_miss_m`). Without it the numbers are those above, bit for bit.
+
 **Limits are checked on every integration step.** The engine measures, on every state
 its flight loop accepts (every step of ``dt`` = 0.1 s, every event before and after its
 inputs apply, the stop), the largest ``|bnkang|`` while lifting and while thrusting, the
@@ -209,6 +216,22 @@ def local_offsets_m(
                            float(target.get("altref", 0.0)), re, rp)  # fmt: skip
 
 
+def terrain_miss_m(
+    gdlat: float,
+    long: float,
+    hagl: float,
+    target: Mapping[str, float],
+    re: float = RE_M,
+    rp: float = RP_M,
+) -> float:
+    """The miss (m) of a point over a terrain: its horizontal distance from the target (the
+    two carried to the target's altitude, ``target["altref"]``: the ground's height there)
+    and its height above the local ground ``hagl``, added in quadrature."""
+    alt = float(target["altref"])
+    horizontal = distance_m(gdlat, long, alt, target["latrefgd"], target["lonref"], alt, re, rp)
+    return float(math.hypot(float(horizontal), hagl))
+
+
 def miss_distance_m(
     gdlat: float,
     long: float,
@@ -273,6 +296,7 @@ def evaluate(
     cfg: CostConfig,
     status: str = "ok",
     extrema: Mapping[str, float] | None = None,
+    on_terrain: bool = False,
 ) -> CostBreakdown:
     """The Appendix D cost of one trajectory (see the module docstring).
 
@@ -294,6 +318,13 @@ def evaluate(
         :attr:`mplcli.engine.Trajectory.extrema`): the limits, the below-surface and the
         out-of-propellant tests then read them rather than the records (which miss what
         happens between two rows). None or empty: the records only.
+    on_terrain
+        The flight is over a named terrain (``[flight] terrain``): the height above the
+        surface is the trajectory's ``hagl`` (and the extremum ``min_hagl_m``), the height
+        above the local ground, rather than ``gdalt - altref``; ``target["altref"]`` is the
+        ground's height at the target (the tangent plane's and the horizontal distance's
+        altitude), and the miss is :func:`terrain_miss_m`. A flight that ends where the
+        terrain has no height (off its grid) is a failed flight.
     """
     w = dict(cfg.weights)
     gdalt = np.asarray(traj["gdalt"], dtype=float)
@@ -304,8 +335,13 @@ def evaluate(
     time = np.asarray(traj["time"], dtype=float)
     altref = float(target["altref"])
 
-    dalt = gdalt - altref
-    miss = miss_distance_m(float(traj["gdlat"][-1]), float(traj["long"][-1]), gdalt[-1], target)
+    if on_terrain:
+        dalt = np.asarray(traj["hagl"], dtype=float)
+        miss = terrain_miss_m(float(traj["gdlat"][-1]), float(traj["long"][-1]), dalt[-1], target)
+    else:
+        dalt = gdalt - altref
+        miss = miss_distance_m(float(traj["gdlat"][-1]), float(traj["long"][-1]), gdalt[-1],
+                               target)  # fmt: skip
     speed = float(math.sqrt(ur[-1] ** 2 + vr[-1] ** 2 + wr[-1] ** 2))
     terms: dict[str, float] = dict.fromkeys(TERMS, 0.0)
 
@@ -313,12 +349,14 @@ def evaluate(
     constraint, excess = _constraint(traj, cfg, extrema)
     if status in FAILED_STATUSES:
         constraint, excess = f"flight failed ({status})", FAILED_EXCESS
+    elif on_terrain and not math.isfinite(dalt[-1]):
+        constraint, excess = "flight failed (ended off the terrain)", FAILED_EXCESS
     if constraint:
         grade = 1.0 + cfg.constraint_excess_weight * min(excess, FAILED_EXCESS)
         cost = cfg.constraint_cost * grade
         return CostBreakdown(cost, terms, w, miss, speed, constraint, "", False, False, False)
 
-    end_alt = altref - gdalt[-1]
+    end_alt = -dalt[-1] if on_terrain else altref - gdalt[-1]
     if -end_alt > cfg.altitude_tol_m:
         end_alt *= cfg.above_surface_factor
     terms["end_alt"] = end_alt**2
@@ -331,7 +369,10 @@ def evaluate(
     on = np.flatnonzero(thrust > 0)
     if on.size:
         i = int(on[0])
-        terms["engine_alt"] = float((altref + cfg.engine_agl_m - gdalt[i]) ** 2)
+        if on_terrain:
+            terms["engine_alt"] = float((cfg.engine_agl_m - dalt[i]) ** 2)
+        else:
+            terms["engine_alt"] = float((altref + cfg.engine_agl_m - gdalt[i]) ** 2)
         terms["engine_north"], terms["engine_east"] = float(north[i] ** 2), float(east[i] ** 2)
         terms["engine_ur"], terms["engine_vr"], terms["engine_wr"] = (
             float(v[i] ** 2) for v in (ur, vr, wr)
@@ -343,7 +384,12 @@ def evaluate(
     terms["propellant_deficit"] = float(-wprop[-1] * 1e99) if wprop[-1] < 0 else 0.0
     terms["propellant_used"] = float(wprop[0] - wprop[-1])
     tail = slice(len(gdalt) - max(len(gdalt) // 6, 1), None)
-    terms["track_alt"] = float(np.sum(dalt[tail] ** 2))
+    if on_terrain:  # off the grid (NaN) a record has no height above the ground
+        terms["track_alt"] = float(np.nansum(dalt[tail] ** 2))
+        if not math.isfinite(terms["engine_alt"]):
+            terms["engine_alt"] = cfg.no_engine_cost
+    else:
+        terms["track_alt"] = float(np.sum(dalt[tail] ** 2))
     terms["track_north"] = float(np.sum(north[tail] ** 2))
     terms["track_east"] = float(np.sum(east[tail] ** 2))
     terms["glide"] = float(1.0 / time[-1]) if time[-1] > 0 else 0.0
@@ -357,12 +403,21 @@ def evaluate(
     w["speed"] = cfg.speed_weight_near if near else cfg.speed_weight_far
     cost = float(sum(terms[k] * w[k] for k in TERMS))
 
-    min_wprop, min_gdalt = float(np.min(wprop)), float(np.min(gdalt))
+    min_wprop = float(np.min(wprop))
+    if on_terrain:  # the lowest height above the local ground
+        min_height = float(np.nanmin(dalt)) if np.isfinite(dalt).any() else math.nan
+        if extrema is not None:
+            min_height = float(np.fmin(min_height, extrema["min_hagl_m"]))
+        floor = -cfg.altitude_tol_m
+    else:
+        min_height = float(np.min(gdalt))
+        if extrema is not None:
+            min_height = float(np.fmin(min_height, extrema["min_gdalt_m"]))
+        floor = altref - cfg.altitude_tol_m
     if extrema is not None:
         min_wprop = float(np.fmin(min_wprop, extrema["min_wprop_n"]))
-        min_gdalt = float(np.fmin(min_gdalt, extrema["min_gdalt_m"]))
     out_of_propellant = bool(min_wprop <= cfg.propellant_tol_n)
-    below = status in CRASH_STATUSES or bool(min_gdalt < altref - cfg.altitude_tol_m)
+    below = status in CRASH_STATUSES or bool(min_height < floor)
     landed = not (out_of_propellant or below)
     goal, lost = "", False
     if dist <= cfg.goal_m and speed <= cfg.goal_mps and landed:
@@ -370,7 +425,8 @@ def evaluate(
     elif dist <= cfg.near_m and speed <= cfg.near_mps and landed:
         cost, goal = cost / cfg.near_divisor, "near"
     elif dist > cfg.lost_min_m:
-        start = math.sqrt(dalt[0] ** 2 + north[0] ** 2 + east[0] ** 2)
+        height = dalt[0] if math.isfinite(dalt[0]) else gdalt[0] - altref  # off the grid
+        start = math.sqrt(height**2 + north[0] ** 2 + east[0] ** 2)
         if dist > start:
             cost, lost = cost * cfg.lost_factor, True
     if out_of_propellant:

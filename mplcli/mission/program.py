@@ -11,6 +11,7 @@ controls (the open loop's generic deck) pass their own ``targets``.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping, Sequence
 
 import numpy as np
@@ -20,8 +21,15 @@ from mplcli.deck import parse_text
 from mplcli.engine import FlightProgram, compile_deck
 from mplcli.engine.api import Params, values_matrix
 from mplcli.engine.program import Key
+from mplcli.environment.geodesy import RE_M, RP_M
+from mplcli.environment.terrain.spec import load_terrain, parse_terrain
 from mplcli.errors import MplcliError
-from mplcli.mission.controls import control_space, deck_targets, render_state_text
+from mplcli.mission.controls import (
+    DEFAULT_TARGET,
+    control_space,
+    deck_targets,
+    render_state_text,
+)
 from mplcli.pipeline.columns import SPHERICAL
 
 Array = NDArray[np.float64]
@@ -32,6 +40,7 @@ def mpl_program(
     target: Mapping[str, float] | None = None,
     bounds: Mapping[str, object] | None = None,
     integrator: int = 1,
+    terrain: str | None = None,
 ) -> FlightProgram:
     """The compiled MPL program of one handoff state.
 
@@ -46,10 +55,58 @@ def mpl_program(
         program's baseline controls sit at the middle of the box.
     integrator
         The deck's ``npc(2)`` (:data:`~mplcli.mission.controls.INTEGRATOR_CODES`).
+    terrain
+        The deck's ``terrain`` input, the ground it lands on: the jettison fires 1000 m
+        above it and the touchdown on it (:func:`~mplcli.mission.controls.terrain_params`);
+        None: the flat ground at ``altref``.
     """
     lower, upper = control_space(bounds).arrays()
-    text = render_state_text(state, 0.5 * (lower + upper), target, integrator=integrator)
+    text = render_state_text(
+        state, 0.5 * (lower + upper), target, integrator=integrator, terrain=terrain
+    )
     return compile_deck(parse_text(text, "mpl.inp"))
+
+
+def over_grid(terrain: str | None) -> bool:
+    """True when ``terrain`` (a deck's ``terrain`` input, None: none) is not flat: the MPL
+    deck's criteria and the cost's heights then read ``hagl`` (see
+    :func:`~mplcli.mission.controls.terrain_params`, :func:`~mplcli.mission.cost.evaluate`).
+    A flat ground's are written on ``gdalt`` against its level, as without a terrain."""
+    if terrain is None or not terrain.split():
+        return False
+    return parse_terrain(terrain).kind != "flat"
+
+
+def landing_target(target: Mapping[str, float] | None, terrain: str | None) -> dict[str, float]:
+    """The point the MPL deck lands on: ``target`` (the seed's by default) with its altitude
+    ``altref`` the ground's height there over ``terrain`` (a flat terrain's level; a grid's
+    height at ``latrefgd``, ``lonref`` on the deck's spheroid). None, ``'flat'``: as given.
+
+    Raises
+    ------
+    MplcliError
+        For a malformed terrain, one that cannot be loaded, or a grid that has no height at
+        the target (the target is off it).
+    """
+    aim = {k: float(v) for k, v in {**DEFAULT_TARGET, **(target or {})}.items()}
+    if terrain is None or not terrain.split():
+        return aim
+    spec = parse_terrain(terrain)
+    ground = load_terrain(spec, RE_M, RP_M)
+    if ground is None:  # 'flat': the ground at altref
+        return aim
+    lat, lon = aim["latrefgd"], aim["lonref"]
+    try:
+        height = float(ground.height_above_spheroid_m(np.array(lat), np.array(lon)))
+    except MplcliError as exc:
+        raise MplcliError(f"terrain {terrain!r} at the target: {exc}") from None
+    if not math.isfinite(height):
+        raise MplcliError(
+            f"terrain {terrain!r} has no height at the target ({lat:g} N, {lon:g} E): "
+            "the target must lie on the terrain"
+        )
+    aim["altref"] = height
+    return aim
 
 
 def state_keys(program: FlightProgram) -> tuple[Key, ...]:

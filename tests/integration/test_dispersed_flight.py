@@ -166,7 +166,9 @@ def test_the_navigation_seed_is_uniform_over_its_range(dispersed):
 def test_a_case_without_navigation_noise_has_no_noise_seed(deck):
     from mplcli.environment.dispersed import DescentDispersions, NavigationDispersion
 
-    still = NavigationDispersion((1.0, 1.0, 1.0), (0.1, 0.1, 0.1), (0.0,) * 3, (0.0,) * 3)
+    still = NavigationDispersion(
+        (1.0, 1.0, 1.0), (0.1, 0.1, 0.1), (0.0,) * 3, (0.0,) * 3, 0.01, 0.0
+    )  # a ranged bias, but no noise
     quiet = disperse(deck, DescentDispersions(navigation=still))
     case = quiet.dispersions.case(2)
     assert navigation_seed(case) == 0
