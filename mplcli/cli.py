@@ -56,6 +56,8 @@ SECTIONS: tuple[tuple[str, tuple[tuple[str, str, str], ...]], ...] = (
          "Run the seed's scenario study: four descent architectures, each deck solved."),
         ("validation", "mplcli.commands.validation:validation",
          "Run the seed's validation study: inverse controllers for the fire-wire time."),
+        ("terrain", "mplcli.commands.terrain:terrain",
+         "Record the topography sensor along trajectories over a terrain, and plot it."),
     )),
     ("Tools", (
         ("pso", "mplcli.commands.pso:pso",

@@ -22,7 +22,8 @@ from tests.fixtures.cli import run
 
 #: Commands that write files (their output path is -o/--output).
 WRITES = {"render", "run", "dispersions", "reduce", "optimize", "continuation", "train-ann",
-          "evaluate-ann", "validation", "scenarios", "bench warm-start", "closed-loop"}  # fmt: skip
+          "evaluate-ann", "validation", "scenarios", "bench warm-start", "closed-loop",
+          "terrain"}  # fmt: skip
 #: Commands that show progress (a bar or progress lines): --quiet turns it off.
 PROGRESS = {"dispersions", "optimize", "continuation", "reach", "train-ann", "evaluate-ann",
             "validation", "scenarios", "bench warm-start", "pso", "closed-loop"}  # fmt: skip
@@ -142,7 +143,8 @@ def test_top_help_groups_commands_in_pipeline_order_with_whole_sentences() -> No
     names = [n for n, _ in listed if n in COMMANDS]
     assert names == ["check", "render", "run", "dispersions", "reduce", "optimize",
                      "continuation", "reach", "report", "closed-loop", "train-ann",
-                     "evaluate-ann", "scenarios", "validation", "pso", "bench"]  # fmt: skip
+                     "evaluate-ann", "scenarios", "validation", "terrain", "pso",
+                     "bench"]  # fmt: skip
     for name, summary in listed:
         if name in COMMANDS:
             assert summary[:1].isupper() and summary.endswith("."), (name, summary)
