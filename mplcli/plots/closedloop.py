@@ -4,7 +4,6 @@ ground tracks of the worst cases. Each function returns PNG bytes."""
 
 from __future__ import annotations
 
-import io
 from collections.abc import Mapping, Sequence
 
 import matplotlib
@@ -14,16 +13,11 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from numpy.typing import ArrayLike  # noqa: E402
 
+from mplcli.plots import png_bytes  # noqa: E402
+
 #: Reference lines on the miss CDF (m) and the speed CDF (m/s).
 MISS_MARKS_M = (10.0, 100.0)
 SPEED_MARK_MPS = 1.0
-
-
-def _png(fig: plt.Figure) -> bytes:
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=110, bbox_inches="tight")
-    plt.close(fig)
-    return buf.getvalue()
 
 
 def _cdf(ax: plt.Axes, values: ArrayLike, label: str) -> None:
@@ -51,7 +45,7 @@ def cdf_png(groups: Mapping[str, ArrayLike], what: str, unit: str, marks: Sequen
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(loc="lower right", fontsize=8)
     ax.set_title(f"{what}: cumulative distribution" + (f"\n{title}" if title else ""))
-    return _png(fig)
+    return png_bytes(fig)
 
 
 def miss_cdf_png(groups: Mapping[str, ArrayLike], title: str = "") -> bytes:
@@ -84,7 +78,7 @@ def propellant_png(groups: Mapping[str, ArrayLike], carried_n: float | None = No
     ax.legend(fontsize=8)
     ax.grid(True, alpha=0.3)
     ax.set_title("propellant used" + (f"\n{title}" if title else ""))
-    return _png(fig)
+    return png_bytes(fig)
 
 
 def ground_tracks_png(tracks: Mapping[str, Sequence[tuple[str, ArrayLike, ArrayLike]]],
@@ -108,4 +102,4 @@ def ground_tracks_png(tracks: Mapping[str, Sequence[tuple[str, ArrayLike, ArrayL
         ax.set_title(f"{group}: worst cases")
     if title:
         fig.suptitle(title)
-    return _png(fig)
+    return png_bytes(fig)

@@ -3,8 +3,6 @@ per scenario part, and propellant used per state. Each returns PNG bytes."""
 
 from __future__ import annotations
 
-import io
-
 import matplotlib
 
 matplotlib.use("Agg")
@@ -13,13 +11,7 @@ import pandas as pd  # noqa: E402
 
 from mplcli.environment.geodesy import tangent_offsets  # noqa: E402
 from mplcli.mission.scenarios import LATREFGD, LONREF, SURFACE_M  # noqa: E402
-
-
-def _png(fig: plt.Figure) -> bytes:
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=110, bbox_inches="tight")
-    plt.close(fig)
-    return buf.getvalue()
+from mplcli.plots import png_bytes  # noqa: E402
 
 
 def ellipse_png(rows: pd.DataFrame, part: str) -> bytes:
@@ -49,7 +41,7 @@ def ellipse_png(rows: pd.DataFrame, part: str) -> bytes:
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     ax.set_title(f"Scenario study, {part}: handoff points and touchdowns of {len(rows)} states")
-    return _png(fig)
+    return png_bytes(fig)
 
 
 def propellant_png(rows: pd.DataFrame, part: str) -> bytes:
@@ -72,7 +64,7 @@ def propellant_png(rows: pd.DataFrame, part: str) -> bytes:
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     ax.set_title(f"Scenario study, {part}: propellant used per state")
-    return _png(fig)
+    return png_bytes(fig)
 
 
 def study_pngs(table: pd.DataFrame) -> dict[str, bytes]:

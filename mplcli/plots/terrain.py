@@ -6,8 +6,6 @@ table and returns PNG bytes."""
 
 from __future__ import annotations
 
-import io
-
 import matplotlib
 
 matplotlib.use("Agg")
@@ -18,16 +16,10 @@ import pandas as pd  # noqa: E402
 from mplcli.environment.geodesy import tangent_offsets, tangent_point  # noqa: E402
 from mplcli.environment.terrain.grid import Terrain  # noqa: E402
 from mplcli.environment.terrain.sensor import ground_heights  # noqa: E402
+from mplcli.plots import png_bytes  # noqa: E402
 
 #: At most this many trajectories get their own row in the altimeter figure.
 MAX_PANELS = 6
-
-
-def _png(fig: plt.Figure) -> bytes:
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=110, bbox_inches="tight")
-    plt.close(fig)
-    return buf.getvalue()
 
 
 def _label(rows: pd.DataFrame) -> str:
@@ -61,7 +53,7 @@ def deviation_png(table: pd.DataFrame, title: str = "") -> bytes:
     where = f" ({mean:.1f} m above the spheroid)" if mean is not None else ""
     fig.suptitle(f"terrain below the vehicle: deviation from the mean surface{where}"
                  + (f"\n{title}" if title else ""))  # fmt: skip
-    return _png(fig)
+    return png_bytes(fig)
 
 
 def altimeter_png(table: pd.DataFrame, noise_fraction: float | None = None,
@@ -104,7 +96,7 @@ def altimeter_png(table: pd.DataFrame, noise_fraction: float | None = None,
     fig.suptitle("radar altimeter: measured range and true height above the ground"
                  + (f"\n{title}" if title else ""))  # fmt: skip
     fig.tight_layout()
-    return _png(fig)
+    return png_bytes(fig)
 
 
 def map_png(table: pd.DataFrame, terrain: Terrain, mean_m: float | None = None,
@@ -140,4 +132,4 @@ def map_png(table: pd.DataFrame, terrain: Terrain, mean_m: float | None = None,
     ax.legend(loc="best", fontsize=8, title="start ^, end o", title_fontsize=8)
     ax.set_title(f"terrain and ground tracks (origin {lat0:.4f} N, {lon0:.4f} E)"
                  + (f"\n{title}" if title else ""))  # fmt: skip
-    return _png(fig)
+    return png_bytes(fig)
