@@ -156,6 +156,9 @@ FINAL_SPEED_MPS = 0.5
 #: Final segment: the share of the final rate kept however large the offset (it always
 #: descends, so an offset it cannot null cannot hold it up until the propellant is gone).
 FINAL_MIN_SHARE = 0.3
+#: Final segment: a fast transit descends at the final rate down to this navigated height
+#: (m) and holds there (the radar's down error is a fraction of the height: small here).
+TRANSIT_HOLD_M = 8.0
 
 
 @hot
@@ -630,8 +633,11 @@ def powered_law(
             transit = 2.0 * math.sqrt(dist / FINAL_BRAKE_MPS2)
         else:
             transit = dist / FINAL_TRANSIT_MPS + FINAL_TRANSIT_MPS / FINAL_BRAKE_MPS2
-        # a fast transit holds its height (below), so the whole descent comes after it
-        if need >= FUEL_STOP_SHARE * vf or transit + hgo / vf > left:
+        # a fast transit descends only to TRANSIT_HOLD_M (below): the descent to there runs
+        # alongside it, the rest comes after it
+        above = hgo - TRANSIT_HOLD_M if hgo > TRANSIT_HOLD_M else 0.0
+        descent = (transit if transit > above / vf else above / vf) + (hgo - above) / vf
+        if need >= FUEL_STOP_SHARE * vf or descent > left:
             vcap = 0.0  # no propellant to reach the target: touch down vertically here
         if cv > vcap:
             sc = vcap / cv if cv > 0.0 else 0.0
@@ -648,10 +654,10 @@ def powered_law(
         rate = vf * (FINAL_MIN_SHARE + (1.0 - FINAL_MIN_SHARE) / (1.0 + hh + hv))
         fast = FINAL_VMAX_MPS + FINAL_SPEED_MPS
         if vcap > FINAL_VMAX_MPS or vn * vn + ve * ve > fast * fast:
-            # faster than the approach speed: hold the height (the true height is not known
-            # to the down-navigation bias: a touchdown in a fast transit is a crash); the
-            # propellant budget below still brings it down in time
-            rate = 0.0  # (the transit was budgeted with the whole descent after it)
+            # faster than the approach speed: descend only to TRANSIT_HOLD_M and hold there
+            # (a touchdown in a fast transit is a crash); the propellant budget below still
+            # brings it down in time
+            rate = vf if h > TRANSIT_HOLD_M else 0.0
         elif need > rate:
             rate = need if need < vf else vf
         ad = gpar[PW_KV] * (rate - vd) - g
