@@ -119,36 +119,52 @@ def scenarios_table(runs_dir: Path | str) -> str:
             "propellant (`dv^2 / (4 go)`, any thrust profile, drag left out; "
             "docs/guide/scenarios.md)."
         )
-    pso = summary.get("pso") or []
-    beside = Path(f"{runs_dir}-pso") / "summary.json"  # scripts/scenarios.sh's PSO study
-    if not pso and beside.exists():
-        pso = json.loads(beside.read_text()).get("pso") or []
+    pso = list(summary.get("pso") or [])
+    for beside in sorted(runs_dir.parent.glob(f"{runs_dir.name}-pso*/summary.json")):
+        pso += json.loads(beside.read_text()).get("pso") or []  # scripts/scenarios.sh's
     if pso:
-        lines_pso = [
-            "",
-            "| part | state | search cost | PSO cost | PSO feasible | search flights | "
-            "PSO flights |",
-            "|---|---|---|---|---|---|---|",
-        ]
-        for r in pso:
-            sc = "-" if r["search_cost"] is None else f"{r['search_cost']:.1f}"
-            pc = "-" if r["pso_cost"] is None else f"{r['pso_cost']:.1f}"
-            lines_pso.append(
-                f"| {r['part']} | {r['state']} | {sc} | {pc} | {r['pso_feasible']} | "
-                f"{r['search_flights']} | {r['pso_flights']} |"
-            )
-        both = [r for r in pso if r["pso_feasible"] and r["search_converged"]]
-        lower = sum(r["search_cost"] <= r["pso_cost"] for r in both)
-        flights = pd.DataFrame(pso)[["search_flights", "pso_flights"]].median()
-        lines_pso += [
-            "",
-            f"PSO feasible on {sum(bool(r['pso_feasible']) for r in pso)} of {len(pso)} "
-            f"states; where the search converged and PSO is feasible ({len(both)}), the "
-            f"search's cost is the lower on {lower}; median flights: search "
-            f"{flights['search_flights']:.0f}, PSO {flights['pso_flights']:.0f}.",
-        ]
-        return "\n".join(lines + [""] + notes + lines_pso) + "\n"
+        return "\n".join(lines + [""] + notes + [""] + pso_lines(pso)) + "\n"
     return "\n".join(lines + [""] + notes) + "\n"
+
+
+#: Costs this close (relative to the search's) agree.
+AGREE = 0.01
+
+
+def pso_lines(pso: list[dict]) -> list[str]:
+    """Per part, the PSO comparison's summary: feasibility, the costs' agreement, flights."""
+    lines = [
+        "| part (PSO comparison) | states | search converged | PSO within the conditions | "
+        "costs within 1 % | search lower | PSO lower | flights, median (search, PSO) |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    frame = pd.DataFrame(pso)
+    for part, g in frame.groupby("part", sort=False):
+        conv, feas = g["search_converged"].astype(bool), g["pso_feasible"].astype(bool)
+        both = g[conv & feas]
+        if both["search_cost"].notna().all() and len(both):
+            scale = both["search_cost"].abs().clip(lower=1.0)
+            rel = (both["pso_cost"] - both["search_cost"]) / scale
+            agree, lower, higher = (
+                str(int((rel.abs() <= AGREE).sum())),
+                str(int((rel > AGREE).sum())),
+                str(int((rel < -AGREE).sum())),
+            )
+        else:  # a targeting: no cost to compare, agreement is meeting the conditions
+            agree, lower, higher = "- (targeting)", "-", "-"
+        lines.append(
+            f"| {part} | {len(g)} | {int(conv.sum())} | {int(feas.sum())} | {agree} | "
+            f"{lower} | {higher} | {g['search_flights'].median():.0f}, "
+            f"{g['pso_flights'].median():.0f} |"
+        )
+    lines += [
+        "",
+        "The PSO comparison: the first states of a separate study per scenario "
+        "(`runs/scenarios-pso-NAME`), each deck's problem solved again by `mplcli.pso` "
+        "(40 particles, up to 150 epochs, the same variables, bounds and cost, the end "
+        "conditions as a penalty); costs agree when within 1 % of the search's.",
+    ]
+    return lines
 
 
 if __name__ == "__main__":

@@ -103,10 +103,8 @@ def _pso_rows(table: Any, sample: Any, scenarios: list[str], k: int, seed: int) 
     from mplcli.mission.scenarios import SCENARIOS, pso_check, render_scenario, scenario_params
 
     rows = []
-    for name in scenarios:
+    for name in scenarios:  # the hover's part 1 only: part 2 starts where its search ended
         scen = SCENARIOS[name]
-        if name == "hover":  # part 1 only: part 2 starts where each search left part 1
-            pass
         for i in range(min(k, len(sample))):
             state = {
                 c: float(sample.iloc[i][c])

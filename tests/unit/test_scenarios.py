@@ -3,6 +3,7 @@ points the thrust at the target on hand-built geometries; the sample is uniform 
 
 from __future__ import annotations
 
+import json
 import math
 
 import numpy as np
@@ -408,6 +409,34 @@ def test_the_results_table_counts_each_part_and_the_reachable_hovers(tmp_path) -
     assert "1 / 2 (50 %)" in lines["hover2"]
     assert "1 / 1 (100 %)" in lines["hover2, reachable only"]
     assert "216 / 235" not in text and "180 / 234 (76 %)" in lines["hover2"]
+
+
+def test_the_pso_comparison_counts_agreement_per_part(tmp_path) -> None:
+    def pso(part: str, state: int, search: float | None, found: float | None, ok: bool) -> dict:
+        return {"part": part, "state": state, "search_converged": True, "search_cost": search,
+                "pso_cost": found, "pso_feasible": ok, "pso_worst_violation": 0.5,
+                "search_flights": 100 + state, "pso_flights": 6000}  # fmt: skip
+
+    rows = [
+        {"scenario": "hover", "part": "hover1", "state": 0, "converged": True,
+         "outcome": "converged", "flights": 100, "miss_m": 900.0, "propellant_used_n": 99.0,
+         "propellant_left_n": 273.0, "wall_s": 2.0},
+    ]  # fmt: skip
+    (tmp_path / "scenarios" / "parts").mkdir(parents=True)
+    pd.DataFrame(rows).to_parquet(tmp_path / "scenarios" / "parts" / "all_0000.parquet")
+    for name, found in (
+        ("hover", [pso("hover1", 0, 850.0, 852.0, True), pso("hover1", 1, 800.0, 700.0, True),
+                   pso("hover1", 2, 800.0, 900.0, True), pso("hover1", 3, 800.0, 801.0, False)]),
+        ("baseline", [pso("baseline", 0, None, None, True), pso("baseline", 1, None, None, False)]),
+    ):  # fmt: skip
+        (tmp_path / f"scenarios-pso-{name}").mkdir()
+        (tmp_path / f"scenarios-pso-{name}" / "summary.json").write_text(json.dumps({"pso": found}))
+    text = _table_module().scenarios_table(tmp_path / "scenarios")
+    lines = {line.split(" | ")[0].strip("| "): line.split(" | ") for line in text.splitlines()}
+    # states, converged, within the conditions, within 1 %, search lower, PSO lower, flights
+    assert lines["hover1"][1:7] == ["4", "4", "3", "1", "1", "1"]
+    assert lines["hover1"][7] == "102, 6000 |"  # the later hover1 line: the comparison
+    assert lines["baseline"][1:5] == ["2", "2", "1", "- (targeting)"]
 
 
 def test_pso_solves_the_same_deck_problem_and_counts_its_flights() -> None:
