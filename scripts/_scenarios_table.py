@@ -13,6 +13,7 @@ import json
 import math
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 
 #: The seed's figures beside each part (Table 2 and the Scenario Study's text).
@@ -57,6 +58,15 @@ def hover2_reach(rows: pd.DataFrame) -> pd.Series:
         reach = hover_reach(TURN_WEIGHT_N - used, PROPELLANT_N - used)
         out[state] = float(r["miss_m"]) / reach.bound_m
     return pd.Series(out, dtype=float)
+
+
+def holding_km(rows: pd.DataFrame) -> float:
+    """The median over the hovers of ``hover_reach``'s ``holding_m`` (km)."""
+    from mplcli.mission.scenarios import TURN_WEIGHT_N, hover_reach
+
+    used = rows.loc[rows["part"] == "hover1", "propellant_used_n"].dropna()
+    reach = [hover_reach(TURN_WEIGHT_N - u, PROPELLANT_N - u).holding_m for u in used]
+    return float(np.median(reach)) / 1e3 if reach else math.nan
 
 
 def _pct(k: int, n: int) -> str:
@@ -119,6 +129,18 @@ def scenarios_table(runs_dir: Path | str) -> str:
             "propellant (`dv^2 / (4 go)`, any thrust profile, drag left out; "
             "docs/guide/scenarios.md)."
         )
+        offset = rows[rows["part"] == "hover1"].set_index("state")["miss_m"]
+        part2 = rows[(rows["part"] == "hover2") & (rows["outcome"] != "not run")]
+        ok = part2["converged"].astype(bool).to_numpy()
+        far = offset.reindex(part2["state"].to_numpy()).to_numpy()
+        if ok.any() and (~ok).any():
+            notes.append(
+                f"hover2 by the hover's distance to the target: converged from up to "
+                f"{far[ok].max() / 1e3:.2f} km; the {int((~ok).sum())} not converged from "
+                f"{far[~ok].min() / 1e3:.2f} km to {far[~ok].max() / 1e3:.2f} km (a move "
+                f"holding the weight up all the way reaches {holding_km(rows):.2f} km, median "
+                f"over the hovers)."
+            )
     pso = list(summary.get("pso") or [])
     for beside in sorted(runs_dir.parent.glob(f"{runs_dir.name}-pso*/summary.json")):
         pso += json.loads(beside.read_text()).get("pso") or []  # scripts/scenarios.sh's
