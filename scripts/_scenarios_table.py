@@ -184,7 +184,9 @@ def pso_lines(pso: list[dict]) -> list[str]:
         "The PSO comparison: the first states of a separate study per scenario "
         "(`runs/scenarios-pso-NAME`), each deck's problem solved again by `mplcli.pso` "
         "(40 particles, up to 150 epochs, the same variables, bounds and cost, the end "
-        "conditions as a penalty); costs agree when within 1 % of the search's.",
+        "conditions as a penalty beyond the margins the search keeps: half an equality's "
+        "tolerance, a one-sided condition's bound); within the conditions: by their "
+        "tolerances; costs agree when within 1 % of the search's.",
     ]
     return lines
 

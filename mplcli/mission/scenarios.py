@@ -711,8 +711,11 @@ def pso_check(
 ) -> PsoCheck:
     """Solve a deck's search problem with :func:`mplcli.pso.optimize` instead: the same
     independent variables within the same bounds, the scaled cost of the search plus
-    ``penalty`` times the summed violations beyond the tolerances; a failed trajectory
-    costs :data:`FAILED_COST`. Each epoch's swarm is one engine batch."""
+    ``penalty`` times what the search's own merit penalizes (:meth:`Scaled.excess`: an
+    equality's error beyond half its tolerance, a one-sided condition beyond its bound),
+    so that both solve one problem rather than PSO spending the tolerances the search
+    keeps in hand; a failed trajectory costs :data:`FAILED_COST`. Each epoch's swarm is
+    one engine batch. ``feasible`` is judged by the tolerances, as the search's."""
     from mplcli.pso import PSOOptions, optimize
 
     spec = search_spec(deck)
@@ -728,7 +731,7 @@ def pso_check(
 
     def cost(x: np.ndarray) -> np.ndarray:
         ev = flyer.fly(np.asarray(x, dtype=float))
-        over = np.maximum(s.violation(s.c(ev)) - 1.0, 0.0).sum(axis=1)
+        over = s.excess(s.c(ev)).sum(axis=1)
         value = s.f(ev) + penalty * over
         # a trajectory that does not fly ranks below every one that does, however far
         # outside the conditions that one ends
