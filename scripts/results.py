@@ -18,6 +18,9 @@ figure it cannot remake:
 - ``reach``: DIR/reach.parquet (``mplcli reach DIR``);
 - ``closed-loop``: every ``mplcli closed-loop`` directory RUNS/cl/NAME (report.json,
   manifest.json), a row per guidance flown there;
+- ``hazards``: every ``mplcli closed-loop --terrain`` directory RUNS/hz/NAME
+  (``scripts/hazards.sh``: results.parquet, manifest.json, coverage.json), a row per
+  guidance;
 - ``scenarios``: the ``mplcli scenarios`` study RUNS/scenarios (``scripts/scenarios.sh``;
   its PSO comparison from RUNS/scenarios-pso), finished or as far as it went;
 - ``whole-set``: every ``mplcli optimize`` campaign RUNS/c2001/NAME over the bundled Monte
@@ -253,6 +256,65 @@ def closedloop_table(runs: Path) -> str | None:
     return "\n".join(lines) + "\n"
 
 
+def hazards_table(runs: Path) -> str | None:
+    """``mplcli closed-loop --terrain`` runs with and without ``--hazard-avoid``: every
+    RUNS/hz/*/results.parquet (with manifest.json, and coverage.json from
+    scripts/hazard_coverage.py), a row per guidance; each figure over all cases and over
+    those that reached touchdown through the deck's events (status ok)."""
+    runs_hz = sorted((runs / "hz").glob("*/results.parquet")) if (runs / "hz").is_dir() else []
+    if not runs_hz:
+        return None
+    lines = [machine(), "",
+             "| run | guidance | cases (ended ok) | navigation | hazard margin "
+             "| hazards in the ellipse | on safe ground: all, ended ok "
+             "| ≤ 10 m of the target flown to: all, ended ok | ≤ 1 m/s | retargeted "
+             "| median retarget: all, moved | largest retarget | no safe spot reachable (ended ok) "
+             "| propellant mean, max (N) |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]  # fmt: skip
+    for path in runs_hz:
+        manifest = json.loads((path.parent / "manifest.json").read_text(encoding="utf-8"))
+        nav = manifest.get("dispersions", "bundled")
+        nav = nav if nav == "bundled" else f"`{Path(nav).name}`"
+        margin = manifest.get("identity", {}).get("hazards", {}).get("margin_m")
+        cov_path = path.parent / "coverage.json"
+        cov = json.loads(cov_path.read_text(encoding="utf-8")) if cov_path.is_file() else {}
+        coverage = "–"
+        if cov.get("coverage_mean") is not None:
+            e = cov["ellipse"]
+            coverage = (f"{100.0 * cov['coverage_mean']:.1f} % ({e['semi_major_m']:.1f} x "
+                        f"{e['semi_minor_m']:.1f} m)")  # fmt: skip
+        table = pd.read_parquet(path)
+        if "on_hazard" not in table:
+            continue
+        for name in sorted({str(g) for g in table["guidance"]}, key=lambda g: (len(g), g)):
+            rows = table[table["guidance"] == name]
+            ok = rows["status"] == "ok"
+            safe = rows["on_hazard"] == 0.0
+            near = rows["miss_m"] <= 10.0
+            moved = rows["retarget_m"]
+            avoid = bool(moved.notna().any())
+
+            def share(mask: pd.Series, among: pd.Series | None = None) -> str:
+                sel = mask if among is None else mask[among]
+                return f"{100.0 * sel.mean():.1f} %" if len(sel) else "–"
+
+            finite = moved.dropna()
+            medians = (f"{finite.median():.1f} m, {finite[finite > 0].median():.1f} m"
+                       if avoid else "–")  # fmt: skip
+            prop = rows["propellant_used_n"]
+            lines.append(
+                f"| {path.parent.name} | {name} | {len(rows)} ({int(ok.sum())}) | {nav} "
+                f"| {'–' if margin is None else f'{margin:g} m'} | {coverage} "
+                f"| {share(safe)}, {share(safe, ok)} | {share(near)}, {share(near, ok)} "
+                f"| {share(rows['touchdown_speed_mps'] <= 1.0)} "
+                f"| {share(moved.fillna(0.0) > 0.0) if avoid else '–'} | {medians} "
+                f"| {f'{finite.max():.0f} m' if avoid else '–'} "
+                f"| {int(moved[ok].isna().sum()) if avoid else '–'} "
+                f"| {prop.mean():.0f}, {prop.max():.0f} |"
+            )
+    return "\n".join(lines) + "\n"
+
+
 def _integrator(run: Path) -> int:
     manifest = json.loads((run / "manifest.json").read_text(encoding="utf-8"))
     return int(manifest.get("config", {}).get("flight", {}).get("integrator", 1))
@@ -381,6 +443,10 @@ def main(argv: list[str] | None = None) -> int:
     if body is not None:
         text = splice(text, "closed-loop", body)
         rebuilt.append("closed-loop")
+    body = hazards_table(a.runs)
+    if body is not None:
+        text = splice(text, "hazards", body)
+        rebuilt.append("hazards")
     if (a.runs / "scenarios" / "manifest.json").is_file():
         from _scenarios_table import scenarios_table  # scripts/, beside this file
 

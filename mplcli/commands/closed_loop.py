@@ -3,8 +3,12 @@ loop or under a guidance law, with a report putting the guidances side by side."
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
+import math
 import os
+from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -22,6 +26,7 @@ from mplcli.commands._options import (
     seed_option,
     workers_option,
 )
+from mplcli.environment.terrain.hazard import HazardSettings
 from mplcli.errors import MplcliError
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -30,6 +35,7 @@ if TYPE_CHECKING:  # pragma: no cover
 
     from mplcli.environment.dispersed import DescentDispersions
     from mplcli.mission.closedloop import StateTask
+    from mplcli.mission.retarget import HazardTask
 
 #: Worst cases drawn in the ground-track figure, per guidance.
 WORST_TRACKS = 3
@@ -77,13 +83,23 @@ def _controls(source: str, table: pd.DataFrame) -> tuple[np.ndarray, dict[str, f
     return campaign.controls()[rows], campaign.target, str(path)
 
 
-def _decks(table: pd.DataFrame, controls: np.ndarray, target: dict[str, float]) -> list[str]:
+def _decks(table: pd.DataFrame, controls: np.ndarray, target: dict[str, float],
+           terrains: list[str] | None = None) -> list[str]:  # fmt: skip
+    """Each state's open-loop deck; over ``terrains`` (one per state), landing on it: the
+    target's altitude the ground's height there."""
     from mplcli.mission.controls import render_state_text
+    from mplcli.mission.program import landing_target
 
     texts = []
     for i, rec in enumerate(table.to_dict("records")):
         state = {str(k): v for k, v in rec.items()}
-        texts.append(render_state_text(state, controls[i], target, title=f"closed-loop state {i}"))
+        title = f"closed-loop state {i}"
+        if terrains is None:
+            texts.append(render_state_text(state, controls[i], target, title=title))
+            continue
+        aim = landing_target(target, terrains[i])
+        texts.append(render_state_text(state, controls[i], aim, title=title,
+                                       terrain=terrains[i]))  # fmt: skip
     return texts
 
 
@@ -127,6 +143,12 @@ def format_report(summary: dict[str, Any]) -> str:
     row("max tilt flown (deg)", "max_tilt_deg", ".1f")
     row("max dynamic pressure (Pa)", "max_q_pa", ".1f")
     row("max bank flown (deg)", "max_bank_deg", ".1f")
+    if all("hazards" in groups[n] for n in names):
+        row("on safe ground (%)", "hazards", ".1f", "percent_on_safe_ground")
+        row("retargeted (%)", "hazards", ".1f", "percent_retargeted")
+        row("retarget median, all (m)", "hazards", ".1f", "retarget_median_m")
+        row("retarget median, moved (m)", "hazards", ".1f", "retarget_moved_median_m")
+        row("kept: no safe spot, no jettison", "hazards", "d", "no_safe_spot")
     row("guidance cycles (mean)", "guidance_cycles_mean", ".0f")
     row("guidance compute median (us/cycle)", "guidance_us_per_cycle", ".2f", "median")
     row("guidance compute 99 % (us/cycle)", "guidance_us_per_cycle", ".2f", "p99")
@@ -138,6 +160,14 @@ def format_report(summary: dict[str, Any]) -> str:
         nested = {n: groups[n]["nominal"]["miss_m"] for n in names}
         vals = ["-" if nested[n]["median"] is None else f"{nested[n]['median']:.1f}" for n in names]
         lines.append(f"{'  miss median (m)':<34}" + "".join(f"{v:>{w}}" for v in vals))
+    if summary.get("terrain"):
+        lines += ["", f"terrain: {summary['terrain']}" + (" (seed + state: each state its "
+                                                           "own patch)"
+                                                           if summary.get("terrain_per_state")
+                                                           else "")]  # fmt: skip
+        if any(n.endswith(AVOID_SUFFIX) for n in names):
+            lines.append("retargeted guidances (+avoid): the misses are to the target "
+                         "chosen at the jettison")  # fmt: skip
     lines += [
         "",
         "dynamic pressure, bank and thrust tilt from the vertical: the largest the engine "
@@ -153,13 +183,23 @@ def format_report(summary: dict[str, Any]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def _task_for(out: Path, row: Any, dispersions: Any) -> StateTask:
+#: The suffix of a guidance flown with hazard avoidance (its sub-directory and label).
+AVOID_SUFFIX = "+avoid"
+
+
+def _task_for(
+    out: Path,
+    row: Any,
+    dispersions: Any,
+    hazards: Callable[[str, int], HazardTask | None] | None = None,
+) -> StateTask:
     from mplcli.mission.closedloop import StateTask, deck_path
 
     path = deck_path(out, str(row["guidance"]), int(row["state"]))
+    hz = None if hazards is None else hazards(str(row["guidance"]), int(row["state"]))
     return StateTask(int(row["state"]), int(row["source_index"]), path.read_text(), str(path),
                      (int(row["case_index"]),), str(row["guidance"]), float(row["rate_hz"]),
-                     dispersions)  # fmt: skip
+                     dispersions, hazards=hz)  # fmt: skip
 
 
 def report_groups(out: Path, results: pd.DataFrame,
@@ -208,9 +248,12 @@ def check_compare(compare: Path, identity: dict[str, Any]) -> None:
 
 
 def build_report(out: Path, groups: dict[str, tuple[Path, pd.DataFrame]], meta: dict[str, Any],
-                 dispersions: Any, plots: bool) -> dict[str, Any]:  # fmt: skip
+                 dispersions: Any, plots: bool,
+                 hazards: Callable[[str, int], HazardTask | None] | None = None,
+                 ) -> dict[str, Any]:  # fmt: skip
     """Write report.txt, report.json and plots/*.png, one column per group
-    (:func:`report_groups`)."""
+    (:func:`report_groups`); ``hazards`` gives a guidance's state its terrain and avoidance
+    (the worst cases are re-flown with them)."""
     from mplcli.environment.geodesy import tangent_offsets
     from mplcli.mission.closedloop import (
         deck_path,
@@ -234,12 +277,15 @@ def build_report(out: Path, groups: dict[str, tuple[Path, pd.DataFrame]], meta: 
         worst = worst_cases(rows, WORST_LISTED)
         listed = []
         for k, (_, w) in enumerate(worst.iterrows()):
-            task = _task_for(where, w, dispersions)
+            task = _task_for(where, w, dispersions, hazards if where == out else None)
             entry = {key: w[key] for key in ("state", "case", "case_index", "miss_m",
                                              "touchdown_speed_mps", "status")}  # fmt: skip
             entry["deck"] = str(deck_path(where, str(w["guidance"]), int(w["state"])))
             entry["refly"] = case_command(entry["deck"], dispersed_state(task),
                                           int(w["case_index"]))  # fmt: skip
+            if task.hazards is not None and task.hazards.avoid:
+                entry["refly"] += "".join(f" --set '{key}={value!r}'" for key, value in
+                                          _aim_overrides(w).items())  # fmt: skip
             listed.append(entry)
             if plots and k < WORST_TRACKS:
                 batch = refly(task, 0)
@@ -269,6 +315,14 @@ def build_report(out: Path, groups: dict[str, tuple[Path, pd.DataFrame]], meta: 
         for name, png in pngs.items():
             write_bytes_atomic(png, folder / name, "plot")
     return summary
+
+
+def _aim_overrides(row: Any) -> dict[str, float]:
+    """The powered law's aim offset a retargeted case flew (``gpar(15..17)@250``)."""
+    from mplcli.mission.hazards import aim_keys
+
+    values = (row["aim_north_m"], row["aim_east_m"], row["aim_up_m"])
+    return {k: float(v) for k, v in zip(aim_keys(), values, strict=True)}
 
 
 def _plain(data: Any) -> Any:
@@ -318,6 +372,47 @@ def _plain(data: Any) -> Any:
 @click.option("--dispersions", "dispersions_path", type=click.Path(path_type=Path),
               help="Descent-dispersions TOML (the truth environment, vehicle and navigation "
                    "errors) [default: the bundled descent_dispersions.toml].")  # fmt: skip
+@click.option("--terrain", "terrain",
+              help="The ground every state lands on: a deck terrain input ('synthetic "
+                   "seed=N ...', 'grid FILE.npz', 'megdr ...'); the jettison fires 1,000 m "
+                   "above it, the touchdown on it, and each row says whether it touched "
+                   "down on a hazard.")  # fmt: skip
+@click.option(
+    "--terrain-per-state",
+    is_flag=True,
+    help="State i flies its own synthetic patch: --terrain's seed plus i.",
+)
+@click.option("--hazard-avoid", is_flag=True,
+              help="At the jettison, move the powered descent's target to the nearest safe "
+                   "spot it can reach (needs --terrain and a law with the powered phase); "
+                   "flown as guidance G+avoid beside G.")  # fmt: skip
+@click.option(
+    "--footprint",
+    "footprint_m",
+    type=float,
+    default=4.0,
+    show_default=True,
+    help="Hazard map: the lander's footprint diameter (m).",
+)
+@click.option(
+    "--slope-limit",
+    "slope_limit_deg",
+    type=float,
+    default=15.0,
+    show_default=True,
+    help="Hazard map: the steepest slope over the footprint (deg).",
+)
+@click.option(
+    "--roughness-limit",
+    "roughness_limit_m",
+    type=float,
+    default=0.35,
+    show_default=True,
+    help="Hazard map: the tallest rock or plane residual under the lander (m).",
+)
+@click.option("--hazard-margin", "margin_m", type=float, default=5.0, show_default=True,
+              help="Hazard map: the safe set keeps this far (m) from every hazard (the "
+                   "navigation's 3-sigma touchdown error).")  # fmt: skip
 @click.option("--no-plots", is_flag=True, help="Skip the PNG figures.")
 @workers_option("Parallel worker processes [default: the number of CPUs, at most the states].")
 @force_option("Start over when -o holds a run with other options.")
@@ -326,7 +421,9 @@ def _plain(data: Any) -> Any:
 def closed_loop(states: Path, output: Path, cases: int, guidance: str, rate_hz: float,
                 firewire_s: float | None, seed: int, controls_source: str,
                 trajectories: bool, compare: Path | None, dispersions_path: Path | None,
-                no_plots: bool, workers: int | None,
+                terrain: str | None, terrain_per_state: bool, hazard_avoid: bool,
+                footprint_m: float, slope_limit_deg: float, roughness_limit_m: float,
+                margin_m: float, no_plots: bool, workers: int | None,
                 force: bool, quiet: bool, as_json: bool) -> None:  # fmt: skip
     """Fly every handoff state of STATES (Parquet or CSV) through K dispersed descents
     (density, winds and gusts, canopy, mass, thrust, navigation) under a guidance law,
@@ -368,20 +465,83 @@ def closed_loop(states: Path, output: Path, cases: int, guidance: str, rate_hz: 
                           "report already)")  # fmt: skip
     existing("--compare", compare, "dir")
     existing("--dispersions", dispersions_path)
+    terrain_setup = _terrain_setup(terrain, terrain_per_state, hazard_avoid, guidance,
+                                   footprint_m, slope_limit_deg, roughness_limit_m,
+                                   margin_m)  # fmt: skip
     from mplcli.mission.dispersed import load_descent_dispersions
 
     dispersions = load_descent_dispersions(dispersions_path).with_seed(seed)
     params = {} if firewire_s is None else {"firewire_s": float(firewire_s)}
     _run(states, output, cases, guidance, rate_hz, params, seed, controls_source,
          trajectories, compare, dispersions, dispersions_path, no_plots, workers, force,
-         quiet, as_json)  # fmt: skip
+         quiet, as_json, terrain_setup)  # fmt: skip
+
+
+@dataclass(frozen=True)
+class TerrainSetup:
+    """The run's ground (``--terrain``), per state or not, the hazard settings, and whether
+    the guidance avoids the hazards."""
+
+    terrain: str
+    per_state: bool
+    settings: HazardSettings
+    avoid: bool
+
+    def of_state(self, state: int) -> str:
+        """State ``state``'s terrain text."""
+        if not self.per_state:
+            return self.terrain
+        from mplcli.mission.hazards import state_terrain
+
+        return state_terrain(self.terrain, state)
+
+    def identity(self) -> dict[str, Any]:
+        """What the root manifest records (every guidance flies the same ground)."""
+        return {"terrain": self.terrain, "terrain_per_state": self.per_state,
+                "hazards": dataclasses.asdict(self.settings)}  # fmt: skip
+
+
+def _terrain_setup(terrain: str | None, per_state: bool, avoid: bool, guidance: str,
+                   footprint_m: float, slope_limit_deg: float, roughness_limit_m: float,
+                   margin_m: float) -> TerrainSetup | None:  # fmt: skip
+    """Check the terrain options (before anything is written)."""
+    if terrain is None:
+        for flag, on in (("--terrain-per-state", per_state), ("--hazard-avoid", avoid)):
+            if on:
+                raise MplcliError(f"{flag} needs --terrain")
+        return None
+    from mplcli.environment.terrain.spec import parse_terrain
+
+    words = terrain.split()
+    if not words:
+        raise MplcliError("--terrain: empty; give a terrain such as 'synthetic seed=1'")
+    try:
+        spec = parse_terrain(" ".join(words))
+    except MplcliError as exc:
+        raise MplcliError(f"--terrain {terrain!r}: {exc}") from None
+    if per_state and spec.kind != "synthetic":
+        raise MplcliError(f"--terrain-per-state needs a synthetic --terrain, not {spec.kind!r}")
+    if avoid and guidance not in ("replan", "powered"):
+        raise MplcliError(f"--hazard-avoid needs a guidance with the powered law (replan, "
+                          f"powered), not {guidance}")  # fmt: skip
+    positive("--footprint", footprint_m)
+    positive("--slope-limit", slope_limit_deg)
+    if not slope_limit_deg < 90.0:
+        raise MplcliError(f"--slope-limit must be < 90, got {slope_limit_deg:g}")
+    positive("--roughness-limit", roughness_limit_m)
+    at_least("--hazard-margin", margin_m, 0.0)
+    if not math.isfinite(margin_m):
+        raise MplcliError(f"--hazard-margin must be finite, got {margin_m:g}")
+    settings = HazardSettings(footprint_m, slope_limit_deg, roughness_limit_m, margin_m)
+    return TerrainSetup(" ".join(words), per_state, settings, avoid)
 
 
 def _run(states: Path, output: Path, cases: int, guidance: str, rate_hz: float,
          params: dict[str, float], seed: int,
          controls_source: str, trajectories: bool, compare: Path | None,
          dispersions: DescentDispersions, dispersions_path: Path | None, no_plots: bool,
-         workers: int | None, force: bool, quiet: bool, as_json: bool) -> None:  # fmt: skip
+         workers: int | None, force: bool, quiet: bool, as_json: bool,
+         ground: TerrainSetup | None = None) -> None:  # fmt: skip
     from mplcli.campaign.runner import states_digest
     from mplcli.handoff.states import load_states
     from mplcli.mission.closedloop import (
@@ -395,12 +555,21 @@ def _run(states: Path, output: Path, cases: int, guidance: str, rate_hz: float,
         run,
     )
     from mplcli.mission.dispersed import default_config_text
+    from mplcli.mission.retarget import HazardTask
     from mplcli.pipeline.progress import compile_notice
 
     table, label = load_states(states)
     controls, target, controls_label = _controls(controls_source, table)
-    open_texts = _decks(table, controls, target)
+    terrains = None if ground is None else [ground.of_state(i) for i in range(len(table))]
+    open_texts = _decks(table, controls, target, terrains)
     rate = None if guidance == OPEN else float(rate_hz)
+    label_g = guidance + (AVOID_SUFFIX if ground is not None and ground.avoid else "")
+
+    def hazards_of(name: str, state: int) -> HazardTask | None:
+        if ground is None:
+            return None
+        return HazardTask(ground.of_state(state), ground.settings, name.endswith(AVOID_SUFFIX))
+
     config_text = (default_config_text() if dispersions_path is None
                    else dispersions_path.read_text(encoding="utf-8"))  # fmt: skip
     tasks = []
@@ -410,20 +579,24 @@ def _run(states: Path, output: Path, cases: int, guidance: str, rate_hz: float,
         flown = guided_text(text, name, guidance, rate_hz, params)
         tasks.append(StateTask(i, int(src), flown, name, tuple(case_index(i, j)
                                                               for j in range(cases)),
-                               guidance, float("nan") if rate is None else rate, dispersions,
-                               trajectories))  # fmt: skip
+                               label_g, float("nan") if rate is None else rate, dispersions,
+                               trajectories, hazards_of(label_g, i)))  # fmt: skip
     identity = {"format": FORMAT, "states_sha256": states_digest(table),
                 "states_count": len(table), "cases_per_state": cases, "seed": seed,
                 "controls": controls_label, "controls_sha256": _digest(*open_texts),
                 "dispersions_sha256": _digest(config_text)}  # fmt: skip
+    if ground is not None:
+        identity.update(ground.identity())
     gident: dict[str, Any] = {
         "guidance": guidance,
         "rate_hz": rate,
         "params": params,
         "trajectories": trajectories,
     }
+    if ground is not None and ground.avoid:
+        gident["hazard_avoid"] = True
     n_workers = workers if workers is not None else min(os.cpu_count() or 1, len(tasks))
-    spec = RunSpec(output, identity, gident, guidance, trajectories, n_workers, force,
+    spec = RunSpec(output, identity, gident, label_g, trajectories, n_workers, force,
                    not quiet, label, controls_label,
                    {"seed_derivation": "case j of state i: descent case i * 10^6 + j of "
                                        "the descent dispersions with seed --seed",
@@ -436,11 +609,13 @@ def _run(states: Path, output: Path, cases: int, guidance: str, rate_hz: float,
     result = run(spec, tasks, dict(enumerate(open_texts)))
     meta = {"states": len(table), "cases_per_state": cases, "seed": seed,
             "controls": controls_label, "states_source": label}  # fmt: skip
+    if ground is not None:
+        meta.update(ground.identity())
     groups = report_groups(output, result.results, compare)
-    summary = build_report(output, groups, meta, dispersions, not no_plots)
+    summary = build_report(output, groups, meta, dispersions, not no_plots, hazards_of)
     if as_json:
         echo_json(summary)
         return
     click.echo((output / "report.txt").read_text(), nl=False)
     click.echo(f"{output}: {result.done_before + result.done_now}/{result.total} states under "
-               f"{guidance} ({result.done_now} now) in {result.seconds:.1f} s")  # fmt: skip
+               f"{label_g} ({result.done_now} now) in {result.seconds:.1f} s")  # fmt: skip

@@ -2,15 +2,15 @@
 
 The command has two steps: it gets trajectories and the ground under them
 (:func:`_source`: a deck flown here, or a trajectories table read), then writes its
-products into ``-o DIR``. Today the product is the topography sensor
-(:func:`_sensor_products`: ``sensor.parquet``, ``summary.json`` and the Figure-21-style
-plots). Further products over the same trajectories and terrain (the hazard map, the safe
-set, the reachable footprint) are added as more functions of that kind, each with its own
-files in ``DIR``.
+products into ``-o DIR``: the topography sensor (:func:`_sensor_products`:
+``sensor.parquet``, ``summary.json`` and the Figure-21-style plots) and, with
+``--hazards``, the hazard map, its safe set and the reachable footprint from the first
+trajectory's jettison (:func:`_hazard_products`: ``hazards.json``, ``hazards.png``).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 from dataclasses import dataclass
@@ -29,6 +29,7 @@ from mplcli.commands._options import (
     positive,
     seed_option,
 )
+from mplcli.environment.terrain.hazard import HazardSettings
 from mplcli.errors import MplcliError
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -249,6 +250,77 @@ def _sensor_products(
     return summary, written
 
 
+def _hazard_products(src: Source, settings: HazardSettings, half_size_m: float,
+                     plots: bool) -> tuple[dict[str, Any], dict[str, bytes]]:  # fmt: skip
+    """The hazard map around the first trajectory's end (a flown deck: its target), its
+    safe set, and the reachable footprint from where the trajectory comes down through
+    1,000 m above the ground, with the nearest safe spot in it: computed, not written."""
+    import numpy as np
+
+    from mplcli.environment.terrain.hazard import hazard_map
+    from mplcli.mission.altimetry import DEFAULT_ALTREF_M, resolve_terrain, tracks
+    from mplcli.mission.hazards import choose_target, track_footprint
+    from mplcli.pipeline.io import json_bytes
+
+    trajectories = src.trajectories
+    key, rows = tracks(trajectories)[0]
+    if hasattr(trajectories, "target"):
+        lon0, lat0, alt0 = (float(v) for v in trajectories.target)
+    else:
+        lat0, lon0 = float(rows["gdlat"].iloc[-1]), float(rows["long"].iloc[-1])
+        alt0 = math.nan
+    ground = resolve_terrain(src.terrain, DEFAULT_ALTREF_M if math.isnan(alt0) else alt0)
+    try:
+        alt_ground = float(ground.height_above_spheroid_m(np.array(lat0), np.array(lon0)))
+    except MplcliError as exc:
+        raise MplcliError(f"--hazards: the terrain has no height at the landing point "
+                          f"({lat0:g} N, {lon0:g} E): {exc}") from None  # fmt: skip
+    target = (lat0, lon0, alt_ground)
+    hmap = hazard_map(ground, settings, centre=(lat0, lon0), half_size_m=half_size_m,
+                      spacing_m=2.0)  # fmt: skip
+    found = track_footprint(rows, ground, target, hmap)
+    summary: dict[str, Any] = {
+        "trajectory": {str(k): v for k, v in key.items()},
+        "centre": {"lat_deg": lat0, "lon_deg": lon0, "alt_m": alt_ground},
+        "settings": dataclasses.asdict(settings),
+        "nodes": int(hmap.unsafe.size), "spacing_m": hmap.spacing_m,
+        "percent_unsafe": 100.0 * float(hmap.unsafe.mean()),
+        "percent_safe": 100.0 * float(hmap.safe.mean()),
+        "target_safe": bool(hmap.is_safe(lat0, lon0)),
+        "footprint": None, "chosen": None,
+    }  # fmt: skip
+    reach = np.zeros(hmap.unsafe.shape, dtype=bool)
+    kite = None
+    chosen = None
+    if found is not None:
+        fp, state = found
+        reach = fp.contains(hmap.north_m[:, None], hmap.east_m[None, :])
+        kite = fp.corners()
+        pick = choose_target(hmap, ground, fp.model, state, target)
+        summary["footprint"] = {
+            "from": {"lat_deg": state.lat_deg, "lon_deg": state.lon_deg,
+                     "alt_m": state.alt_m, "velocity_ned_mps": [state.vn, state.ve, state.vd],
+                     "weight_n": state.weight_n, "wprop_n": state.wprop_n},
+            "tgo_s": fp.tgo_s, "budget_n": fp.budget_n,
+            "kite_north_east_m": kite.tolist(),
+            "percent_of_map_reachable": 100.0 * float(reach.mean()),
+        }  # fmt: skip
+        if pick.found:
+            chosen = (pick.north_m, pick.east_m)
+            summary["chosen"] = {"lat_deg": pick.lat_deg, "lon_deg": pick.lon_deg,
+                                 "alt_m": pick.alt_m, "moved_m": pick.moved_m}  # fmt: skip
+    files = {"hazards.json": json_bytes(plain(summary))}
+    if plots:
+        from mplcli.environment.geodesy import tangent_offsets
+        from mplcli.plots.terrain import hazard_png
+
+        north, east = tangent_offsets(rows["gdlat"].to_numpy(float),
+                                      rows["long"].to_numpy(float), lat0, lon0)  # fmt: skip
+        files["hazards.png"] = hazard_png(hmap, reach, kite, (north, east), (0.0, 0.0), chosen,
+                                          f"terrain {src.terrain_text!r}")  # fmt: skip
+    return summary, files
+
+
 @click.command("terrain")
 @click.argument("source", type=click.Path(path_type=Path))
 @output_option("Directory to write (runs/NAME): sensor.parquet, summary.json and the plots "
@@ -324,12 +396,58 @@ def _sensor_products(
 @click.option("--mean-surface", "mean_m", type=float, default=None,
               help="The mean surface the deviation is measured from (m above the spheroid) "
                    "[default: the terrain grid's mean height].")  # fmt: skip
+@click.option("--hazards", is_flag=True,
+              help="Also write hazards.json and hazards.png: the hazard map around the first "
+                   "trajectory's end, its safe set, and the footprint the powered descent "
+                   "can reach from 1,000 m above the ground.")  # fmt: skip
+@click.option(
+    "--footprint",
+    "footprint_m",
+    type=float,
+    default=4.0,
+    show_default=True,
+    help="Hazard map: the lander's footprint diameter (m).",
+)
+@click.option(
+    "--slope-limit",
+    "slope_limit_deg",
+    type=float,
+    default=15.0,
+    show_default=True,
+    help="Hazard map: the steepest slope over the footprint (deg).",
+)
+@click.option(
+    "--roughness-limit",
+    "roughness_limit_m",
+    type=float,
+    default=0.35,
+    show_default=True,
+    help="Hazard map: the tallest rock or plane residual (m).",
+)
+@click.option(
+    "--hazard-margin",
+    "margin_m",
+    type=float,
+    default=5.0,
+    show_default=True,
+    help="Hazard map: the safe set keeps this far (m) from every hazard.",
+)
+@click.option(
+    "--hazard-window",
+    "window_m",
+    type=float,
+    default=600.0,
+    show_default=True,
+    help="Hazard map: half-size (m) of the square drawn around the landing point.",
+)
 @click.option("--no-plots", is_flag=True, help="Skip the PNG figures.")
 @json_option("Print summary.json on stdout instead of the table.")
 def terrain(
     source: Path, output: Path, terrain: str | None, states: int, seed: int,
     rate_hz: float, beam_deg: float, noise: float, dropout: float, min_range: float,
-    max_range: float, return_mode: str, mean_m: float | None, no_plots: bool, as_json: bool,
+    max_range: float, return_mode: str, mean_m: float | None, hazards: bool,
+    footprint_m: float, slope_limit_deg: float, roughness_limit_m: float, margin_m: float,
+    window_m: float, no_plots: bool, as_json: bool,
 ) -> None:  # fmt: skip
     """Record a radar altimeter (the topography sensor) along trajectories over a terrain,
     and plot the terrain below them, as the seed's Figure 21.
@@ -340,8 +458,8 @@ def terrain(
     [flight] terrain is the default ground). Writes into -o: sensor.parquet (one row per
     reading: true height above the ground, measured range, dropout, status, footprint,
     distance to go, the terrain's deviation from its mean surface), summary.json and the
-    plots deviation.png, altimeter.png and map.png. Everything is checked, flown and drawn
-    before anything is written.
+    plots deviation.png, altimeter.png and map.png; with --hazards also hazards.json and
+    hazards.png. Everything is checked, flown and drawn before anything is written.
     """
     from mplcli.environment.terrain.sensor import RadarAltimeter
     from mplcli.environment.terrain.spec import parse_terrain
@@ -366,6 +484,16 @@ def terrain(
             parse_terrain(terrain)
         except MplcliError as exc:
             raise MplcliError(f"--terrain {terrain!r}: {exc}") from None
+    settings = None
+    if hazards:
+        positive("--footprint", footprint_m)
+        positive("--slope-limit", slope_limit_deg)
+        if not slope_limit_deg < 90.0:
+            raise MplcliError(f"--slope-limit must be < 90, got {slope_limit_deg:g}")
+        positive("--roughness-limit", roughness_limit_m)
+        at_least("--hazard-margin", margin_m, 0.0)
+        positive("--hazard-window", window_m)
+        settings = HazardSettings(footprint_m, slope_limit_deg, roughness_limit_m, margin_m)
     check_output(output, "-o", kind="dir")
     altimeter = RadarAltimeter(
         beam_half_angle_deg=beam_deg, noise_fraction=noise, min_range_m=min_range,
@@ -373,10 +501,42 @@ def terrain(
         rate_hz=rate_hz if rate_hz > 0 else None, return_mode=return_mode,
     )  # fmt: skip
     src = _source(source, terrain, states)
+    hazard_files: dict[str, bytes] = {}
+    hazard_summary = None
+    if settings is not None:
+        hazard_summary, hazard_files = _hazard_products(src, settings, window_m, not no_plots)
     summary, written = _sensor_products(output, src, altimeter, seed, states, mean_m,
                                         not no_plots)  # fmt: skip
+    from mplcli.pipeline.io import write_bytes_atomic
+
+    for name, data in hazard_files.items():
+        write_bytes_atomic(data, output / name, name)
+        written.append(output / name)
     if as_json:
-        echo_json(summary)
+        echo_json(summary if hazard_summary is None else {**summary, "hazards": hazard_summary})
         return
     click.echo(format_summary(summary), nl=False)
+    if hazard_summary is not None:
+        click.echo(format_hazards(hazard_summary), nl=False)
     click.echo(f"wrote {', '.join(str(p) for p in written)}")
+
+
+def format_hazards(summary: dict[str, Any]) -> str:
+    """The hazard product's lines for the terminal."""
+    s = summary["settings"]
+    lines = [f"hazard map: {summary['nodes']} nodes at {summary['spacing_m']:g} m; slope > "
+             f"{s['slope_limit_deg']:g} deg or roughness > {s['roughness_limit_m']:g} m over "
+             f"{s['footprint_m']:g} m: {summary['percent_unsafe']:.1f} % hazards, "
+             f"{summary['percent_safe']:.1f} % safe (margin {s['margin_m']:g} m); the "
+             f"landing point is {'safe' if summary['target_safe'] else 'not safe'}"]  # fmt: skip
+    fp = summary["footprint"]
+    if fp is None:
+        lines.append("footprint: the trajectory never comes down to 1,000 m above the ground")
+    else:
+        lines.append(f"footprint from 1,000 m above the ground: time-to-go {fp['tgo_s']:.1f} s, "
+                     f"{fp['percent_of_map_reachable']:.1f} % of the map reachable")  # fmt: skip
+        chosen = summary["chosen"]
+        lines.append("nearest safe reachable spot: none" if chosen is None else
+                     f"nearest safe reachable spot: {chosen['moved_m']:.1f} m from the "
+                     "landing point")  # fmt: skip
+    return "\n".join(lines) + "\n"

@@ -85,11 +85,13 @@ LAW_POWERED = 2
 #: gimbal pitch and yaw of engine 1 (deg); height (m) and rate (m/s) of the final vertical
 #: segment; share of full thrust the time-to-go is planned for; nozzle pressure loss (N);
 #: horizontal position (1/s^2) and velocity (1/s) gains, vertical rate gain (1/s) of the
-#: final segment; the coast's look-ahead (s; 0: no coast, the plan starts at once).
+#: final segment; the coast's look-ahead (s; 0: no coast, the plan starts at once); the
+#: aim point's offset from the target, north, east (m) and up (m): a divert, such as a
+#: hazard-avoidance retarget (0: the target itself).
 (
     PW_TILT, PW_ETAMIN, PW_ETAMAX, PW_THRUST, PW_PI1T, PW_YI1T, PW_HF, PW_VF, PW_MARGIN,
-    PW_LOSS, PW_KP, PW_KD, PW_KV, PW_COAST,
-) = range(14)  # fmt: skip
+    PW_LOSS, PW_KP, PW_KD, PW_KV, PW_COAST, PW_AIMN, PW_AIME, PW_AIMH,
+) = range(17)  # fmt: skip
 
 # --- guidance memory (gm) slots ---
 #: parafoil: cycles flown, side of the spiral (+1 right, -1 left), last bank (deg), last
@@ -525,6 +527,10 @@ def powered_law(
     north, east, h, vn, ve, vd = _relative_from(
         gm[G_PW_POS], gm[G_PW_POS + 1], gm[G_PW_POS + 2], nav[3], nav[4], nav[5], f
     )
+    # fly to the aim point: the target moved by the divert offset (north, east, up)
+    north += gpar[PW_AIMN]
+    east += gpar[PW_AIME]
+    h -= gpar[PW_AIMH]
     r2 = nav[0] * nav[0] + nav[1] * nav[1] + nav[2] * nav[2]
     w = f[S_OMEGA]
     # gravity less the centrifugal term's vertical part (a few per mille)

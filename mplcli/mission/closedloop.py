@@ -28,6 +28,10 @@ manifest); another guidance adds a sibling under ``guidance/``, so the open loop
 closed loop sit side by side on the same cases. The same guidance at another rate (or with
 or without trajectories) is refused unless ``force``.
 
+Over a terrain (a task's ``hazards``), each row also says whether the touchdown is on a
+hazard, and a guidance that avoids hazards retargets its powered descent at the jettison
+(:mod:`mplcli.mission.retarget`): its misses are then to the target it chose.
+
 The maxima of dynamic pressure, bank and thrust tilt from the vertical are the engine's
 own, measured on every accepted integration step (``BatchResult.extrema``), not only on
 the recorded rows; the tilt is that of the thrust the dynamics apply, under either
@@ -56,7 +60,13 @@ from mplcli.engine import layout as L
 from mplcli.engine.integrator import MISC_NAMES
 from mplcli.environment.dispersed import DescentCase, DescentDispersions
 from mplcli.errors import MplcliError
-from mplcli.mission.dispersed import DispersedDeck, disperse, fly_cases
+from mplcli.mission.dispersed import DispersedDeck, disperse
+from mplcli.mission.retarget import (
+    HAZARD_COLUMNS,
+    HazardTask,
+    aim_offsets,
+    fly_over_terrain,
+)
 from mplcli.pipeline.executors import Executor
 from mplcli.pipeline.io import write_bytes_atomic, write_parquet_atomic
 from mplcli.pipeline.progress import progress_bar
@@ -102,6 +112,9 @@ ROOT_REFUSALS = Refusals(
              "cases_per_state": "--cases-per-state", "seed": "--seed",
              "controls": "--controls", "controls_sha256": "--controls",
              "dispersions_sha256": "the descent dispersions (descent_dispersions.toml)",
+             "terrain": "--terrain", "terrain_per_state": "--terrain-per-state",
+             "hazards": "the hazard settings (--footprint, --slope-limit, "
+                        "--roughness-limit, --hazard-margin)",
              "format": "the run format, changed by an mplcli update"},
 )  # fmt: skip
 GUIDANCE_REFUSALS = Refusals(
@@ -110,7 +123,8 @@ GUIDANCE_REFUSALS = Refusals(
     foreign=None,
     unreadable="{path}: unreadable manifest ({exc}); use --force",
     options={"rate_hz": "--rate", "params": "--firewire",
-             "trajectories": "--trajectories", "guidance": "--guidance"},
+             "trajectories": "--trajectories", "guidance": "--guidance",
+             "hazard_avoid": "--hazard-avoid"},
 )  # fmt: skip
 
 
@@ -154,6 +168,7 @@ class StateTask:
     rate_hz: float
     dispersions: DescentDispersions
     trajectories: bool = False
+    hazards: HazardTask | None = None
 
 
 @dataclass(frozen=True, eq=False)
@@ -233,13 +248,24 @@ def fly_state(task: StateTask) -> StateOutcome:
     every row carries as ``nominal_*`` (one thread: the states run in parallel)."""
     dispersed = dispersed_state(task)
     cases: list[DescentCase | int] = [*task.cases, task.dispersions.nominal_case()]
-    flown = fly_cases(dispersed, cases, record=True, threads=1)
+    flown, hazards = fly_over_terrain(task.hazards, dispersed, cases)
     n = len(task.cases)
     batch = _head(flown, n)
     rows = case_rows(batch, task)
-    nominal = flown.target_offsets()["distance"][n]
+    for name, values in hazards.items():
+        rows[name] = values[:n]
+    offsets = flown.target_offsets()
+    if hazards:
+        # the misses are to the target flown to (the retargeted point, when it moved)
+        offsets = aim_offsets(flown, hazards)
+        rows["miss_m"] = offsets["distance"][:n]
+        rows["horizontal_miss_m"] = offsets["horizontal"][:n]
+        rows["altitude_miss_m"] = offsets["altitude"][:n]
+    nominal = offsets["distance"][n]
     rows["nominal_miss_m"] = float(nominal)
     rows["nominal_touchdown_speed_mps"] = float(flown.final[n, L.O_VELR])
+    if hazards:
+        rows = rows[[*ROW_COLUMNS, *HAZARD_COLUMNS]]
     traj = trajectory_rows(batch, task) if task.trajectories else pd.DataFrame()
     return StateOutcome(task.state, rows, traj)
 
@@ -257,7 +283,7 @@ def _head(batch: BatchResult, n: int) -> BatchResult:
 def refly(task: StateTask, case: int) -> BatchResult:
     """Case ``case`` (its position in ``task.cases``) of a state, flown alone with its
     records (the report's ground tracks)."""
-    return fly_cases(dispersed_state(task), [task.cases[case]], record=True, threads=1)
+    return fly_over_terrain(task.hazards, dispersed_state(task), [task.cases[case]])[0]
 
 
 # ---- the run directory ------------------------------------------------------------------
@@ -534,6 +560,8 @@ def summarize(rows: pd.DataFrame) -> dict[str, Any]:
     out["guidance_us_per_cycle"] = {"median": _quantile(per_cycle, 0.5),
                                     "p99": _quantile(per_cycle, 0.99),
                                     "max": _quantile(per_cycle, 1.0)}  # fmt: skip
+    if "on_hazard" in rows and n and rows["on_hazard"].notna().all():
+        out["hazards"] = hazard_summary(rows)
     if "nominal_miss_m" in rows:
         per_state = rows.drop_duplicates("state")
         nm = per_state["nominal_miss_m"].to_numpy(float)
@@ -543,6 +571,27 @@ def summarize(rows: pd.DataFrame) -> dict[str, Any]:
             f"percent_at_most_{SPEED_LEVEL_MPS:g}mps": _percent(nv <= SPEED_LEVEL_MPS),
             "miss_m": {"median": _quantile(nm, 0.5), "max": _quantile(nm, 1.0)},
         }
+    return out
+
+
+def hazard_summary(rows: pd.DataFrame) -> dict[str, Any]:
+    """The hazard figures of one guidance's rows over a terrain: percent on safe ground,
+    percent retargeted, the median retargeting distance over all cases and over those that
+    moved, and the cases whose target was kept for want of a safe reachable spot or of a
+    jettison (NaN ``retarget_m`` under avoidance)."""
+    on = rows["on_hazard"].to_numpy(float)
+    moved = rows["retarget_m"].to_numpy(float)
+    avoided = bool(np.isfinite(moved).any())
+    finite = moved[np.isfinite(moved)]
+    out: dict[str, Any] = {
+        "percent_on_safe_ground": _percent(on == 0.0),
+        "on_hazard": int((on != 0.0).sum()),
+        "percent_retargeted": _percent(np.nan_to_num(moved) > 0.0) if avoided else None,
+        "retarget_median_m": _quantile(finite, 0.5) if avoided else None,
+        "retarget_moved_median_m": _quantile(finite[finite > 0.0], 0.5) if avoided else None,
+        "retarget_max_m": _quantile(finite, 1.0) if avoided else None,
+        "no_safe_spot": int(np.isnan(moved).sum()) if avoided else None,
+    }
     return out
 
 

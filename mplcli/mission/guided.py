@@ -110,6 +110,11 @@ POWERED_PARAMS: Mapping[str, Param] = MappingProxyType(
         "rate_gain": Param(G.PW_KV + 1, 1.0, "1/s", "final segment: descent rate"),
         "coast_s": Param(G.PW_COAST + 1, 0.0, "s",
                          "coast look-ahead before the burn; 0: burn from the start"),
+        "aim_north_m": Param(G.PW_AIMN + 1, 0.0, "m",
+                             "aim point north of the target (a divert; 0: the target)"),
+        "aim_east_m": Param(G.PW_AIME + 1, 0.0, "m", "aim point east of the target"),
+        "aim_up_m": Param(G.PW_AIMH + 1, 0.0, "m",
+                          "aim point's ground above the target's altref"),
     }
 )  # fmt: skip
 
@@ -128,9 +133,10 @@ def _check_structure(deck: Deck) -> None:
             f"{', '.join(_label(n) for n in missing)}"
         )
     jet = deck.event(JETTISON)
-    if jet.criterion != "gdalt" or jet.value is None:
+    if jet.criterion not in ("gdalt", "hagl") or jet.value is None:
         raise MplcliError(
-            f"{deck.path}: event 250 (the jettison) must fire on gdalt, not {jet.criterion!r}"
+            f"{deck.path}: event 250 (the jettison) must fire on gdalt or hagl, not "
+            f"{jet.criterion!r}"
         )
 
 
@@ -190,7 +196,9 @@ def guidance_params(deck: Deck, **params: float) -> tuple[dict[str, float], dict
     altref = _number(_first_inputs(deck).get("altref"), 0.0)
     jet = deck.event(JETTISON)
     foil = {name: p.default for name, p in PARAFOIL_PARAMS.items()}
-    foil["jettison_height_m"] = float(jet.value or 0.0) - altref
+    # over a terrain the jettison fires on the height above the local ground itself
+    foil["jettison_height_m"] = float(jet.value or 0.0) - (0.0 if jet.criterion == "hagl"
+                                                            else altref)  # fmt: skip
     fire = deck.event(FIREWIRE)
     clt = fire.tables.get("clt")
     sref = _number(fire.inputs.get("sref"), 0.0)

@@ -94,8 +94,14 @@ def _number(deck: Deck, inputs: Mapping[str, object], name: str) -> float:
 
 
 @functools.cache
+def any_state_text() -> str:
+    """The bundled MPL template rendered for a fixed state with mid-box controls (what
+    depends on neither: the vehicle, its engine, the events)."""
+    lower, upper = control_space().arrays()
+    return render_state_text(_ANY_STATE, 0.5 * (lower + upper))
+
+
+@functools.cache
 def mpl_vehicle() -> Vehicle:
     """The vehicle of the bundled MPL template (read once per process)."""
-    lower, upper = control_space().arrays()
-    text = render_state_text(_ANY_STATE, 0.5 * (lower + upper))
-    return Vehicle.from_deck(parse_text(text, "mpl.inp"))
+    return Vehicle.from_deck(parse_text(any_state_text(), "mpl.inp"))

@@ -2,7 +2,8 @@
 the seed's Figure 21: the terrain's deviation from its mean surface along each ground
 track, the altimeter's measured against the true height above the ground, and a map of the
 terrain with the tracks. Each function takes :func:`mplcli.mission.altimetry.record_sensor`'s
-table and returns PNG bytes."""
+table and returns PNG bytes; :func:`hazard_png` draws a hazard map, its safe set and a
+reachable footprint."""
 
 from __future__ import annotations
 
@@ -12,9 +13,11 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
+from numpy.typing import NDArray  # noqa: E402
 
 from mplcli.environment.geodesy import tangent_offsets, tangent_point  # noqa: E402
 from mplcli.environment.terrain.grid import Terrain  # noqa: E402
+from mplcli.environment.terrain.hazard import HazardMap  # noqa: E402
 from mplcli.environment.terrain.sensor import ground_heights  # noqa: E402
 from mplcli.plots import png_bytes  # noqa: E402
 
@@ -132,4 +135,55 @@ def map_png(table: pd.DataFrame, terrain: Terrain, mean_m: float | None = None,
     ax.legend(loc="best", fontsize=8, title="start ^, end o", title_fontsize=8)
     ax.set_title(f"terrain and ground tracks (origin {lat0:.4f} N, {lon0:.4f} E)"
                  + (f"\n{title}" if title else ""))  # fmt: skip
+    return png_bytes(fig)
+
+
+def hazard_png(hmap: HazardMap, reachable: NDArray[np.bool_], kite: NDArray[np.float64] | None,
+               track: tuple[NDArray[np.float64], NDArray[np.float64]] | None,
+               target: tuple[float, float], chosen: tuple[float, float] | None,
+               title: str = "") -> bytes:  # fmt: skip
+    """The hazard map (:class:`~mplcli.environment.terrain.hazard.HazardMap`) in m from its
+    centre: hazards, the margin around them, the safe set, the reachable footprint
+    (``reachable``: a mask on the map's nodes; ``kite``: its kite's corners, north/east),
+    a ground track, the target and the chosen safe spot."""
+    from matplotlib.colors import ListedColormap
+
+    classes = np.where(hmap.unsafe, 0, np.where(hmap.safe, 2, 1))
+    cmap = ListedColormap(["#c0392b", "#f5b041", "#d5f5e3"])
+    extent = (float(hmap.east_m[0]), float(hmap.east_m[-1]), float(hmap.north_m[0]),
+              float(hmap.north_m[-1]))  # fmt: skip
+    fig, ax = plt.subplots(figsize=(8, 7.5))
+    ax.imshow(classes, origin="lower", cmap=cmap, vmin=0, vmax=2, extent=extent,
+              interpolation="nearest", aspect="equal")  # fmt: skip
+    if reachable.any():
+        ax.contour(hmap.east_m, hmap.north_m, reachable.astype(float), levels=[0.5],
+                   colors="#1f618d", linewidths=1.5)  # fmt: skip
+    if kite is not None and len(kite):
+        closed = np.vstack([kite, kite[:1]])
+        ax.plot(closed[:, 1], closed[:, 0], "--", color="#1f618d", lw=1.0)
+    if track is not None:
+        ax.plot(track[1], track[0], color="k", lw=1.0)
+    ax.plot(target[1], target[0], "x", color="k", ms=9, mew=2)
+    if chosen is not None:
+        ax.plot(chosen[1], chosen[0], "o", mfc="none", mec="#117a65", ms=11, mew=2)
+    ax.set_xlim(extent[0], extent[1])
+    ax.set_ylim(extent[2], extent[3])
+    ax.set_xlabel("east (m)")
+    ax.set_ylabel("north (m)")
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Patch
+
+    handles = [Patch(color="#c0392b", label=f"hazard ({100 * hmap.unsafe.mean():.1f} %)"),
+               Patch(color="#f5b041", label=f"within {hmap.settings.margin_m:g} m of one"),
+               Patch(color="#d5f5e3", label=f"safe ({100 * hmap.safe.mean():.1f} %)"),
+               Line2D([], [], color="#1f618d", label="reachable footprint"),
+               Line2D([], [], color="#1f618d", ls="--", label="its kite"),
+               Line2D([], [], color="k", marker="x", ls="", label="target"),
+               Line2D([], [], color="#117a65", marker="o", mfc="none", ls="",
+                      label="nearest safe, reachable")]  # fmt: skip
+    ax.legend(handles=handles, loc="upper right", fontsize=8, framealpha=0.9)
+    s = hmap.settings
+    ax.set_title(f"hazards: slope > {s.slope_limit_deg:g} deg or roughness > "
+                 f"{s.roughness_limit_m:g} m over {s.footprint_m:g} m"
+                 + (f"\n{title}" if title else ""), fontsize=10)  # fmt: skip
     return png_bytes(fig)
