@@ -132,6 +132,34 @@ def count_option(help: str, default: int | None = None) -> Callable[[F], F]:
     )  # fmt: skip
 
 
+def hazard_map_options(margin_help: str) -> Callable[[F], F]:
+    """``--footprint``, ``--slope-limit``, ``--roughness-limit`` and ``--hazard-margin``:
+    the settings of :class:`mplcli.environment.terrain.hazard` maps (the margin's help
+    says what it stands for where it is used)."""
+
+    def decorate(func: F) -> F:
+        for decorator in reversed(
+            [
+                click.option("--footprint", "footprint_m", type=float, default=4.0,
+                             show_default=True,
+                             help="Hazard map: the lander's footprint diameter (m)."),
+                click.option("--slope-limit", "slope_limit_deg", type=float, default=15.0,
+                             show_default=True,
+                             help="Hazard map: the steepest slope over the footprint (deg)."),
+                click.option("--roughness-limit", "roughness_limit_m", type=float,
+                             default=0.35, show_default=True,
+                             help="Hazard map: the tallest rock or plane residual under the "
+                                  "lander (m)."),
+                click.option("--hazard-margin", "margin_m", type=float, default=5.0,
+                             show_default=True, help=margin_help),
+            ]
+        ):  # fmt: skip
+            func = decorator(func)
+        return func
+
+    return decorate
+
+
 def at_least(option_name: str, value: float | None, low: float) -> None:
     """Raise ``OPTION must be >= LOW, got VALUE`` unless ``value`` is None or >= ``low``."""
     if value is not None and not value >= low:

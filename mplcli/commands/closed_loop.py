@@ -19,6 +19,7 @@ from mplcli.commands._options import (
     echo_json,
     existing,
     force_option,
+    hazard_map_options,
     json_option,
     output_option,
     positive,
@@ -386,33 +387,10 @@ def _plain(data: Any) -> Any:
               help="At the jettison, move the powered descent's target to the nearest safe "
                    "spot it can reach (needs --terrain and a law with the powered phase); "
                    "flown as guidance G+avoid beside G.")  # fmt: skip
-@click.option(
-    "--footprint",
-    "footprint_m",
-    type=float,
-    default=4.0,
-    show_default=True,
-    help="Hazard map: the lander's footprint diameter (m).",
+@hazard_map_options(
+    "Hazard map: the safe set keeps this far (m) from every hazard (the navigation's "
+    "3-sigma touchdown error)."
 )
-@click.option(
-    "--slope-limit",
-    "slope_limit_deg",
-    type=float,
-    default=15.0,
-    show_default=True,
-    help="Hazard map: the steepest slope over the footprint (deg).",
-)
-@click.option(
-    "--roughness-limit",
-    "roughness_limit_m",
-    type=float,
-    default=0.35,
-    show_default=True,
-    help="Hazard map: the tallest rock or plane residual under the lander (m).",
-)
-@click.option("--hazard-margin", "margin_m", type=float, default=5.0, show_default=True,
-              help="Hazard map: the safe set keeps this far (m) from every hazard (the "
-                   "navigation's 3-sigma touchdown error).")  # fmt: skip
 @click.option("--no-plots", is_flag=True, help="Skip the PNG figures.")
 @workers_option("Parallel worker processes [default: the number of CPUs, at most the states].")
 @force_option("Start over when -o holds a run with other options.")

@@ -23,6 +23,7 @@ from mplcli.commands._options import (
     at_least,
     echo_json,
     fraction,
+    hazard_map_options,
     json_option,
     output_option,
     plain,
@@ -400,38 +401,7 @@ def _hazard_products(src: Source, settings: HazardSettings, half_size_m: float,
               help="Also write hazards.json and hazards.png: the hazard map around the first "
                    "trajectory's end, its safe set, and the footprint the powered descent "
                    "can reach from 1,000 m above the ground.")  # fmt: skip
-@click.option(
-    "--footprint",
-    "footprint_m",
-    type=float,
-    default=4.0,
-    show_default=True,
-    help="Hazard map: the lander's footprint diameter (m).",
-)
-@click.option(
-    "--slope-limit",
-    "slope_limit_deg",
-    type=float,
-    default=15.0,
-    show_default=True,
-    help="Hazard map: the steepest slope over the footprint (deg).",
-)
-@click.option(
-    "--roughness-limit",
-    "roughness_limit_m",
-    type=float,
-    default=0.35,
-    show_default=True,
-    help="Hazard map: the tallest rock or plane residual (m).",
-)
-@click.option(
-    "--hazard-margin",
-    "margin_m",
-    type=float,
-    default=5.0,
-    show_default=True,
-    help="Hazard map: the safe set keeps this far (m) from every hazard.",
-)
+@hazard_map_options("Hazard map: the safe set keeps this far (m) from every hazard.")
 @click.option(
     "--hazard-window",
     "window_m",
