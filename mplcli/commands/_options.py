@@ -16,11 +16,14 @@ import json
 import math
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import TYPE_CHECKING, Any, TypeVar
 
 import click
 
 from mplcli.errors import MplcliError
+
+if TYPE_CHECKING:
+    from mplcli.environment.terrain.hazard import HazardSettings
 
 F = TypeVar("F", bound=Callable[..., Any])
 
@@ -158,6 +161,23 @@ def hazard_map_options(margin_help: str) -> Callable[[F], F]:
         return func
 
     return decorate
+
+
+def hazard_settings(
+    footprint_m: float, slope_limit_deg: float, roughness_limit_m: float, margin_m: float
+) -> HazardSettings:
+    """The :func:`hazard_map_options`' values, checked, as the map's settings."""
+    from mplcli.environment.terrain.hazard import HazardSettings
+
+    positive("--footprint", footprint_m)
+    positive("--slope-limit", slope_limit_deg)
+    if not slope_limit_deg < 90.0:
+        raise MplcliError(f"--slope-limit must be < 90, got {slope_limit_deg:g}")
+    positive("--roughness-limit", roughness_limit_m)
+    at_least("--hazard-margin", margin_m, 0.0)
+    if not math.isfinite(margin_m):
+        raise MplcliError(f"--hazard-margin must be finite, got {margin_m:g}")
+    return HazardSettings(footprint_m, slope_limit_deg, roughness_limit_m, margin_m)
 
 
 def at_least(option_name: str, value: float | None, low: float) -> None:

@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import dataclasses
 import hashlib
-import math
 import os
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -20,6 +19,7 @@ from mplcli.commands._options import (
     existing,
     force_option,
     hazard_map_options,
+    hazard_settings,
     json_option,
     output_option,
     positive,
@@ -502,15 +502,7 @@ def _terrain_setup(terrain: str | None, per_state: bool, avoid: bool, guidance: 
     if avoid and guidance not in ("replan", "powered"):
         raise MplcliError(f"--hazard-avoid needs a guidance with the powered law (replan, "
                           f"powered), not {guidance}")  # fmt: skip
-    positive("--footprint", footprint_m)
-    positive("--slope-limit", slope_limit_deg)
-    if not slope_limit_deg < 90.0:
-        raise MplcliError(f"--slope-limit must be < 90, got {slope_limit_deg:g}")
-    positive("--roughness-limit", roughness_limit_m)
-    at_least("--hazard-margin", margin_m, 0.0)
-    if not math.isfinite(margin_m):
-        raise MplcliError(f"--hazard-margin must be finite, got {margin_m:g}")
-    settings = HazardSettings(footprint_m, slope_limit_deg, roughness_limit_m, margin_m)
+    settings = hazard_settings(footprint_m, slope_limit_deg, roughness_limit_m, margin_m)
     return TerrainSetup(" ".join(words), per_state, settings, avoid)
 
 

@@ -24,6 +24,7 @@ from mplcli.commands._options import (
     echo_json,
     fraction,
     hazard_map_options,
+    hazard_settings,
     json_option,
     output_option,
     plain,
@@ -456,14 +457,8 @@ def terrain(
             raise MplcliError(f"--terrain {terrain!r}: {exc}") from None
     settings = None
     if hazards:
-        positive("--footprint", footprint_m)
-        positive("--slope-limit", slope_limit_deg)
-        if not slope_limit_deg < 90.0:
-            raise MplcliError(f"--slope-limit must be < 90, got {slope_limit_deg:g}")
-        positive("--roughness-limit", roughness_limit_m)
-        at_least("--hazard-margin", margin_m, 0.0)
+        settings = hazard_settings(footprint_m, slope_limit_deg, roughness_limit_m, margin_m)
         positive("--hazard-window", window_m)
-        settings = HazardSettings(footprint_m, slope_limit_deg, roughness_limit_m, margin_m)
     check_output(output, "-o", kind="dir")
     altimeter = RadarAltimeter(
         beam_half_angle_deg=beam_deg, noise_fraction=noise, min_range_m=min_range,
