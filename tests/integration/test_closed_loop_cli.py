@@ -17,7 +17,7 @@ import pytest
 
 import mplcli.mission.closedloop as closedloop
 from mplcli.handoff.states import load_states
-from tests.fixtures.cli import run
+from tests.fixtures.cli import NoCapture, run
 
 STATES = 2
 CASES = 2
@@ -39,18 +39,10 @@ def _fly(capsys, states: Path, out: Path, *more: str) -> tuple[int, str, str]:
 @pytest.fixture(scope="module")
 def one_worker(tmp_path_factory: pytest.TempPathFactory, states_file: Path) -> Path:
     out = tmp_path_factory.mktemp("one") / "run"
-    capsys = _NoCapture()
+    capsys = NoCapture()
     code, _, err = _fly(capsys, states_file, out, "--workers", "1")
     assert code == 0, err
     return out
-
-
-class _NoCapture:
-    """A stand-in for capsys in module fixtures (output goes to the terminal)."""
-
-    def readouterr(self) -> _NoCapture:
-        self.out = self.err = ""
-        return self
 
 
 def _rows(out: Path) -> pd.DataFrame:

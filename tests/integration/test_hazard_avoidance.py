@@ -23,7 +23,7 @@ from mplcli.environment.terrain.synthetic import crater_profile
 from mplcli.handoff.states import load_states
 from mplcli.mission.controls import DEFAULT_TARGET
 from mplcli.mission.dispersed import default_config_text
-from tests.fixtures.cli import run
+from tests.fixtures.cli import NoCapture, run
 
 #: the crater's centre north of the target (m): the target is on its wall
 CRATER_NORTH_M = 20.0
@@ -59,17 +59,11 @@ def _fly(capsys, site: dict[str, Path], out: Path, *more: str) -> tuple[int, str
 @pytest.fixture(scope="module")
 def flown(site: dict[str, Path]) -> Path:
     out = site["root"] / "run"
-    capsys = _NoCapture()
+    capsys = NoCapture()
     for more in ((), ("--hazard-avoid",)):
         code, _, err = _fly(capsys, site, out, "--terrain", f"grid {site['grid']}", *more)
         assert code == 0, err
     return out
-
-
-class _NoCapture:
-    def readouterr(self) -> _NoCapture:
-        self.out = self.err = ""
-        return self
 
 
 def _map(site: dict[str, Path]):  # type: ignore[no-untyped-def]
